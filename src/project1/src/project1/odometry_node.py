@@ -1,0 +1,347 @@
+"""ROS node ``fw_omnidirectional_robot_node``: wheel_states -> odom, cmd_vel, TF; cmd_vel -> wheels_rpm.
+
+A thin layer: it reads parameters, translates messages to and from the ROS-free
+``WheelOdometry`` core, and owns the one lock that serialises the message, service and
+reconfigure callbacks (rospy runs them in different threads).
+"""
+
+import math
+import threading
+import time
+
+import rospy
+import tf2_ros
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from dynamic_reconfigure.server import Server as ReconfigureServer
+from geometry_msgs.msg import PoseStamped, TransformStamped, TwistStamped
+from nav_msgs.msg import Odometry
+from sensor_msgs.msg import JointState
+
+from project1.cfg import dynamic_recConfig
+from project1.msg import WheelSpeed
+from project1.srv import SetPose, SetPoseResponse
+
+from .frames import GroundTruthExtrinsics, compose, inverse, quaternion_from_yaw, \
+    yaw_from_quaternion
+from .integration import IntegrationMethod
+from .kinematics import WHEELS, MecanumKinematics
+from .odometry import Event, Pose2D, Skip, VelocitySource, WheelOdometry
+from .params_file import ParamsFileError, parse_params
+
+SET_POSE_RESPONSE = 'a new pose has been set'
+# Planar odometry: x, y and yaw are estimated; z, roll and pitch are not (large variance).
+DEFAULT_POSE_COVARIANCE = [1e-3, 1e-3, 1e6, 1e6, 1e6, 1e-2]
+DEFAULT_TWIST_COVARIANCE = [1e-3, 1e-3, 1e6, 1e6, 1e6, 1e-2]
+PUBLISHER_QUEUE = 1000
+
+
+class ConfigError(ValueError):
+    pass
+
+
+def _covariance(name, default):
+    values = rospy.get_param(name, default)
+    try:
+        values = [float(v) for v in values]
+    except (TypeError, ValueError):
+        raise ConfigError('%s must be a list of six numbers' % name)
+    if len(values) != 6 or not all(math.isfinite(v) and v > 0.0 for v in values):
+        raise ConfigError('%s must be six finite positive variances, got %r' % (name, values))
+    matrix = [0.0] * 36
+    for i, value in enumerate(values):
+        matrix[7 * i] = value
+    return matrix
+
+
+def _float_param(name, default):
+    value = rospy.get_param(name, default)
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise ConfigError('%s must be a finite number, got %r' % (name, value))
+    return float(value)
+
+
+class RateLimitedWarnings:
+    """One warning per reason per period, with the count of those held back."""
+
+    def __init__(self, period=5.0):
+        self.period = period
+        self._last = {}
+        self._held = {}
+
+    def warn(self, reason, text):
+        now = time.monotonic()
+        last = self._last.get(reason)
+        if last is not None and now - last < self.period:
+            self._held[reason] = self._held.get(reason, 0) + 1
+            return
+        held = self._held.pop(reason, 0)
+        self._last[reason] = now
+        suffix = ' (%d more since the last warning)' % held if held else ''
+        rospy.logwarn('%s%s', text, suffix)
+
+
+class OdometryNode:
+    def __init__(self):
+        self._lock = threading.Lock()
+        self._warnings = RateLimitedWarnings(_float_param('~warning_period', 5.0))
+        self._read_parameters()
+
+        self._odom_pub = rospy.Publisher('odom', Odometry, queue_size=PUBLISHER_QUEUE)
+        self._twist_pub = rospy.Publisher('cmd_vel', TwistStamped, queue_size=PUBLISHER_QUEUE)
+        self._rpm_pub = rospy.Publisher('wheels_rpm', WheelSpeed, queue_size=PUBLISHER_QUEUE)
+        self._diagnostics_pub = rospy.Publisher('/diagnostics', DiagnosticArray, queue_size=10)
+        self._tf = tf2_ros.TransformBroadcaster() if self._publish_tf else None
+        self._static_tf = None
+        self._last_tf_stamp = None
+        self._prepare_messages()
+
+        self._received = 0
+        self._published = 0
+        self._skipped = {reason: 0 for reason in Skip}
+        self._events = {event: 0 for event in Event}
+        self._cmd_vel_rejected = 0
+        self._diagnostics_window = (time.monotonic(), 0)
+
+        self._reconfigure = ReconfigureServer(dynamic_recConfig, self._on_reconfigure)
+        self._service = rospy.Service('set_pose', SetPose, self._on_set_pose)
+        if self._align_to_ground_truth:
+            self._ground_truth_sub = rospy.Subscriber(
+                self._ground_truth_topic, PoseStamped, self._on_first_ground_truth,
+                queue_size=1)
+        self._cmd_vel_sub = rospy.Subscriber('cmd_vel', TwistStamped, self._on_cmd_vel,
+                                             queue_size=None)
+        self._wheel_sub = rospy.Subscriber('wheel_states', JointState, self._on_wheel_states,
+                                           queue_size=None, tcp_nodelay=True)
+        # Wall-clock period: diagnostics keep coming while a bag's /clock is paused.
+        self._diagnostics_period = _float_param('~diagnostics_period', 1.0)
+        threading.Thread(target=self._diagnostics_loop, daemon=True).start()
+        rospy.loginfo('odometry ready: %s integration, velocities from %s, r=%.5f l=%.5f '
+                      'w=%.5f N=%.3f T=%.3f, initial pose (%.3f, %.3f, %.3f)',
+                      self._odometry.method.name, self._odometry.velocity_source.value,
+                      *self._geometry_summary(), *self._initial_pose_summary())
+
+    # --- start-up -------------------------------------------------------------------------
+
+    def _read_parameters(self):
+        private = rospy.get_param('~', {})
+        params = {key: private[key] for key in
+                  ('wheel_radius', 'wheel_position_x', 'wheel_position_y', 'encoder_cpr',
+                   'gear_ratio', 'ground_truth') if key in private}
+        try:
+            geometry, self._extrinsics = parse_params(params, source='parameters')
+        except ParamsFileError as error:
+            raise ConfigError(str(error))
+        try:
+            initial_pose = Pose2D(_float_param('/initial_x', 0.0),
+                                  _float_param('/initial_y', 0.0),
+                                  _float_param('/initial_theta', 0.0))
+            wheel_names = rospy.get_param('~wheel_names', list(WHEELS))
+            if not isinstance(wheel_names, list) or not all(
+                    isinstance(name, str) for name in wheel_names):
+                raise ValueError('~wheel_names must be a list of four joint names '
+                                 '(front_left, front_right, rear_left, rear_right)')
+            method = IntegrationMethod.parse(rospy.get_param('~odometry_integration_type', 0))
+            self._odometry = WheelOdometry(
+                MecanumKinematics(geometry), method=method,
+                velocity_source=rospy.get_param('~velocity_source', 'ticks'),
+                initial_pose=initial_pose, wheel_names=wheel_names,
+                max_dt=_float_param('~max_dt', 1.0),
+                max_wheel_speed=_float_param('~max_wheel_speed', 100.0),
+                time_jump_threshold=_float_param('~time_jump_threshold', 1.0),
+                reset_on_time_jump=bool(rospy.get_param('~reset_on_time_jump', True)))
+        except ValueError as error:
+            raise ConfigError(str(error))
+        self._kinematics = self._odometry.kinematics
+        self._odom_frame = rospy.get_param('~odom_frame', 'odom')
+        self._base_frame = rospy.get_param('~base_frame', 'base_link')
+        self._world_frame = rospy.get_param('~world_frame', 'world')
+        self._publish_tf = bool(rospy.get_param('~publish_tf', True))
+        self._align_to_ground_truth = bool(rospy.get_param('~align_to_ground_truth', False))
+        self._ground_truth_topic = rospy.get_param('~ground_truth_topic', 'robot/pose')
+        self._pose_covariance = _covariance('~pose_covariance_diagonal',
+                                            DEFAULT_POSE_COVARIANCE)
+        self._twist_covariance = _covariance('~twist_covariance_diagonal',
+                                             DEFAULT_TWIST_COVARIANCE)
+
+    def _geometry_summary(self):
+        g = self._kinematics.geometry
+        return (g.wheel_radius, g.wheel_position_x, g.wheel_position_y, g.encoder_cpr,
+                g.gear_ratio)
+
+    def _initial_pose_summary(self):
+        pose = self._odometry.initial_pose
+        return pose.x, pose.y, pose.theta
+
+    def _prepare_messages(self):
+        """Output messages are built once and refilled: rospy serialises on publish."""
+        self._odom_msg = Odometry()
+        self._odom_msg.header.frame_id = self._odom_frame
+        self._odom_msg.child_frame_id = self._base_frame
+        self._odom_msg.pose.covariance = self._pose_covariance
+        self._odom_msg.twist.covariance = self._twist_covariance
+        self._twist_msg = TwistStamped()
+        self._twist_msg.header.frame_id = self._base_frame
+        self._transform = TransformStamped()
+        self._transform.header.frame_id = self._odom_frame
+        self._transform.child_frame_id = self._base_frame
+        self._rpm_msg = WheelSpeed()
+        self._rpm_msg.header.frame_id = self._base_frame
+
+    # --- callbacks ------------------------------------------------------------------------
+
+    def _on_wheel_states(self, msg):
+        stamp = msg.header.stamp
+        with self._lock:
+            self._received += 1
+            result = self._odometry.update(stamp.to_sec(), msg.name, msg.position,
+                                           msg.velocity)
+            if result.__class__ is Skip:
+                self._skipped[result] += 1
+                self._warnings.warn(result, 'wheel_states message skipped: %s' % result.value)
+                return
+            if result.event is not None:
+                self._events[result.event] += 1
+                if result.event is not Event.FIRST:
+                    self._warnings.warn(result.event, 'wheel_states: %s' % result.event.value)
+            self._publish(stamp, result.x, result.y, result.theta,
+                          result.vx, result.vy, result.omega)
+
+    def _publish(self, stamp, x, y, theta, vx, vy, omega):
+        """odom, TF and cmd_vel for one pose; called with the lock held, so outputs keep order."""
+        qx, qy, qz, qw = quaternion_from_yaw(theta)
+        odom = self._odom_msg
+        odom.header.stamp = stamp
+        position = odom.pose.pose.position
+        position.x, position.y = x, y
+        orientation = odom.pose.pose.orientation
+        orientation.z, orientation.w = qz, qw
+        twist = odom.twist.twist
+        twist.linear.x, twist.linear.y, twist.angular.z = vx, vy, omega
+        self._odom_pub.publish(odom)
+        if self._tf is not None and stamp != self._last_tf_stamp:
+            transform = self._transform
+            transform.header.stamp = stamp
+            translation = transform.transform.translation
+            translation.x, translation.y = x, y
+            rotation = transform.transform.rotation
+            rotation.z, rotation.w = qz, qw
+            self._tf.sendTransform(transform)
+            self._last_tf_stamp = stamp
+        self._twist_msg.header.stamp = stamp
+        self._twist_msg.twist = twist
+        self._twist_pub.publish(self._twist_msg)
+        self._published += 1
+
+    def _on_cmd_vel(self, msg):
+        linear, angular = msg.twist.linear, msg.twist.angular
+        vx, vy, omega = linear.x, linear.y, angular.z
+        if not (math.isfinite(vx) and math.isfinite(vy) and math.isfinite(omega)):
+            with self._lock:
+                self._cmd_vel_rejected += 1
+            self._warnings.warn('cmd_vel', 'cmd_vel ignored: a velocity is NaN or infinite')
+            return
+        kin = self._kinematics
+        u_fl, u_fr, u_rl, u_rr = kin.wheels_from_twist(vx, vy, omega)
+        out = self._rpm_msg
+        out.header.stamp = msg.header.stamp
+        out.rpm_fl = kin.rpm_from_wheel_speed(u_fl)
+        out.rpm_fr = kin.rpm_from_wheel_speed(u_fr)
+        out.rpm_rl = kin.rpm_from_wheel_speed(u_rl)
+        out.rpm_rr = kin.rpm_from_wheel_speed(u_rr)
+        # The cmd_vel callback runs in its own thread; the lock keeps the shared message whole.
+        with self._lock:
+            self._rpm_pub.publish(out)
+
+    def _on_set_pose(self, request):
+        try:
+            pose = Pose2D(request.x, request.y, request.theta)
+        except ValueError as error:
+            rospy.logwarn('set_pose refused: %s', error)
+            return SetPoseResponse('refused: %s; the pose is unchanged' % error)
+        with self._lock:
+            self._odometry.reset(pose)
+            last = self._odometry.last_stamp
+            stamp = rospy.Time.now()
+            if last is not None and stamp.to_sec() < last:
+                stamp = rospy.Time.from_sec(last)
+            self._publish(stamp, pose.x, pose.y, pose.theta, 0.0, 0.0, 0.0)
+        rospy.loginfo('set_pose: pose reset to (%.4f, %.4f, %.4f)', pose.x, pose.y, pose.theta)
+        return SetPoseResponse(SET_POSE_RESPONSE)
+
+    def _on_reconfigure(self, config, level):
+        method = IntegrationMethod(config.odometry_integration_type)
+        with self._lock:
+            changed = method is not self._odometry.method
+            self._odometry.method = method
+        if changed:
+            rospy.loginfo('odometry integration method: %s', method.name)
+        return config
+
+    def _on_first_ground_truth(self, msg):
+        """Static world -> odom so that the odometry starts on the first ground-truth pose."""
+        p, q = msg.pose.position, msg.pose.orientation
+        marker = (p.x, p.y, float(yaw_from_quaternion(q.x, q.y, q.z, q.w)))
+        if not all(math.isfinite(v) for v in marker):
+            self._warnings.warn('ground_truth', 'ground truth pose with NaN ignored')
+            return
+        self._ground_truth_sub.unregister()
+        base = self._extrinsics.base_from_marker(marker)
+        initial = self._odometry.initial_pose
+        wx, wy, wt = compose(base, inverse((initial.x, initial.y, initial.theta)))
+        transform = TransformStamped()
+        transform.header.stamp = msg.header.stamp
+        transform.header.frame_id = msg.header.frame_id or self._world_frame
+        transform.child_frame_id = self._odom_frame
+        transform.transform.translation.x = float(wx)
+        transform.transform.translation.y = float(wy)
+        _, _, qz, qw = quaternion_from_yaw(float(wt))
+        transform.transform.rotation.z, transform.transform.rotation.w = qz, qw
+        self._static_tf = tf2_ros.StaticTransformBroadcaster()
+        self._static_tf.sendTransform(transform)
+        rospy.loginfo('%s -> %s aligned to the first ground-truth pose (%.3f, %.3f, %.3f)',
+                      transform.header.frame_id, self._odom_frame, wx, wy, wt)
+
+    def _diagnostics_loop(self):
+        while not rospy.is_shutdown():
+            time.sleep(self._diagnostics_period)
+            self._publish_diagnostics()
+
+    def _publish_diagnostics(self):
+        with self._lock:
+            received, published = self._received, self._published
+            skipped = dict(self._skipped)
+            events = dict(self._events)
+            rejected = self._cmd_vel_rejected
+            method = self._odometry.method.name
+        now = time.monotonic()
+        start, start_count = self._diagnostics_window
+        self._diagnostics_window = (now, received)
+        rate = (received - start_count) / (now - start) if now > start else 0.0
+        problems = sum(skipped.values()) + rejected + sum(
+            count for event, count in events.items() if event is not Event.FIRST)
+        status = DiagnosticStatus()
+        status.name = '%s: odometry' % rospy.get_name().lstrip('/')
+        status.hardware_id = 'mecanum_base'
+        status.level = DiagnosticStatus.WARN if problems else DiagnosticStatus.OK
+        status.message = ('%d input messages not integrated' % problems if problems
+                          else 'all input messages integrated')
+        values = [('input messages', received), ('odometry published', published),
+                  ('input rate (Hz)', '%.1f' % rate), ('integration', method),
+                  ('cmd_vel rejected', rejected)]
+        values += [('skipped: %s' % reason.value, count) for reason, count in skipped.items()]
+        values += [('re-anchored: %s' % event.value, count) for event, count in events.items()]
+        status.values = [KeyValue(key, str(value)) for key, value in values]
+        array = DiagnosticArray()
+        array.header.stamp = rospy.Time.now()
+        array.status = [status]
+        self._diagnostics_pub.publish(array)
+
+
+def main():
+    rospy.init_node('fw_omnidirectional_robot_node')
+    try:
+        OdometryNode()
+    except ConfigError as error:
+        rospy.logfatal('fw_omnidirectional_robot_node: invalid parameter: %s', error)
+        raise SystemExit(2)
+    rospy.spin()

@@ -1,0 +1,67 @@
+"""The robot parameters file (YAML) that calibration writes and the odometry reads.
+
+Keys: wheel_radius, wheel_position_x, wheel_position_y, encoder_cpr, gear_ratio, and under
+``ground_truth:`` marker_x, marker_y, yaw_offset, time_offset. Missing keys take the nominal
+value; an unknown, non-numeric or non-positive value is an error that names the key.
+"""
+
+import yaml
+
+from .frames import GroundTruthExtrinsics
+from .kinematics import RobotGeometry
+
+GEOMETRY_KEYS = tuple(RobotGeometry().as_dict())
+GROUND_TRUTH_KEYS = tuple(GroundTruthExtrinsics().as_dict())
+
+
+class ParamsFileError(ValueError):
+    pass
+
+
+def parse_params(data, source='parameters'):
+    """(RobotGeometry, GroundTruthExtrinsics) from a mapping in the params file layout."""
+    if data is None:
+        data = {}
+    if not isinstance(data, dict):
+        raise ParamsFileError('%s: expected a mapping of parameter names to numbers' % source)
+    unknown = sorted(set(data) - set(GEOMETRY_KEYS) - {'ground_truth'})
+    if unknown:
+        raise ParamsFileError('%s: unknown key(s) %s' % (source, ', '.join(map(str, unknown))))
+    ground_truth = data.get('ground_truth') or {}
+    if not isinstance(ground_truth, dict):
+        raise ParamsFileError('%s: ground_truth must be a mapping' % source)
+    unknown = sorted(set(ground_truth) - set(GROUND_TRUTH_KEYS))
+    if unknown:
+        raise ParamsFileError('%s: unknown key(s) ground_truth/%s'
+                              % (source, ', ground_truth/'.join(map(str, unknown))))
+    try:
+        return (RobotGeometry.from_mapping(data),
+                GroundTruthExtrinsics.from_mapping(ground_truth))
+    except ValueError as error:
+        raise ParamsFileError('%s: %s' % (source, error))
+
+
+def load_params_file(path):
+    try:
+        with open(path) as stream:
+            data = yaml.safe_load(stream)
+    except OSError as error:
+        raise ParamsFileError('cannot read params file %s: %s' % (path, error.strerror))
+    except yaml.YAMLError as error:
+        raise ParamsFileError('params file %s is not valid YAML: %s' % (path, error))
+    return parse_params(data, source=path)
+
+
+def params_document(geometry, extrinsics=None):
+    data = geometry.as_dict()
+    data['ground_truth'] = (extrinsics or GroundTruthExtrinsics()).as_dict()
+    return data
+
+
+def write_params_file(path, geometry, extrinsics=None, comment=None):
+    text = yaml.safe_dump(params_document(geometry, extrinsics), default_flow_style=False,
+                          sort_keys=False)
+    with open(path, 'w') as stream:
+        if comment:
+            stream.write(''.join('# %s\n' % line for line in comment.splitlines()))
+        stream.write(text)

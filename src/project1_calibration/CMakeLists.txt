@@ -1,0 +1,15 @@
+cmake_minimum_required(VERSION 3.0.2)
+project(project1_calibration)
+
+find_package(catkin REQUIRED)
+
+catkin_python_setup()
+catkin_package()
+
+file(GLOB CALIBRATION_NODES ${PROJECT_SOURCE_DIR}/nodes/*)
+if(CALIBRATION_NODES)
+  catkin_install_python(PROGRAMS ${CALIBRATION_NODES}
+    DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+endif()
+
+install(DIRECTORY launch DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})

@@ -12,7 +12,8 @@ setup:
 	bash scripts/install_deps.sh
 
 build: setup
-	$(ROS) catkin_make -DPYTHON_EXECUTABLE=/usr/bin/python3 -DCMAKE_BUILD_TYPE=Release
+	@mkdir -p build
+	$(ROS) flock build/.build.lock catkin_make -DPYTHON_EXECUTABLE=/usr/bin/python3 -DCMAKE_BUILD_TYPE=Release
 
 demo: build
 	$(ROS) bash scripts/demo.sh $(BAG)

@@ -1,4 +1,4 @@
-cmake_minimum_required(VERSION 3.0.2)
+cmake_minimum_required(VERSION 3.12)
 project(project1_calibration)
 
 find_package(catkin REQUIRED)
@@ -6,7 +6,7 @@ find_package(catkin REQUIRED)
 catkin_python_setup()
 catkin_package()
 
-file(GLOB CALIBRATION_NODES ${PROJECT_SOURCE_DIR}/nodes/*)
+file(GLOB CALIBRATION_NODES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/nodes/*)
 if(CALIBRATION_NODES)
   catkin_install_python(PROGRAMS ${CALIBRATION_NODES}
     DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})

@@ -27,11 +27,10 @@ if [ "$what" = all ] || [ "$what" = unit ]; then
 fi
 
 if [ "$what" = all ] || [ "$what" = ros ]; then
-  mkdir -p build/test_results/rostest
   for test_file in tests/ros/*.test; do
     [ -e "$test_file" ] || continue
     run_suite "rostest $(basename "$test_file")" \
-      rostest --text --results-filename="$(basename "$test_file" .test).xml" "$test_file"
+      rostest --text "$test_file"
   done
 fi
 

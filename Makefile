@@ -3,6 +3,7 @@ SHELL := /bin/bash
 export PATH := /usr/bin:/bin:$(PATH)
 ROS := scripts/with_ros.sh
 BAG ?=
+RATE ?= 1
 
 .PHONY: all setup build demo test unit-test ros-test clean
 
@@ -16,7 +17,7 @@ build: setup
 	$(ROS) flock build/.build.lock catkin_make -DPYTHON_EXECUTABLE=/usr/bin/python3 -DCMAKE_BUILD_TYPE=Release
 
 demo: build
-	$(ROS) bash scripts/demo.sh $(BAG)
+	DEMO_RATE=$(RATE) $(ROS) bash scripts/demo.sh $(BAG)
 
 test: build
 	$(ROS) bash scripts/run_tests.sh

@@ -26,12 +26,23 @@ if [ "$what" = all ] || [ "$what" = unit ]; then
   run_suite "unit tests (pytest)" /usr/bin/python3 -m pytest -q -p no:cacheprovider tests/unit
 fi
 
+# ROS tests live in tests/ros, outside any package, so rostest cannot find their package by
+# itself: --package/--pkgdir name project1 (whose devel space relays tests/ros/*.py, see its
+# CMakeLists.txt, so a .test file says <test pkg="project1" type="test_x.py" .../>).
+# No --text: in text mode rostest exits 0 even when a test case fails; in XML mode it reads
+# each test node's results and exits non-zero on any failure (and prints the failures).
+# A test that skips prints "SKIPPED: why" (captured into its results file), listed below.
 if [ "$what" = all ] || [ "$what" = ros ]; then
+  results_dir="$top/build/test_results/ros"
+  rm -rf "$results_dir"
+  package_dir="$(rospack find project1)"
   for test_file in tests/ros/*.test; do
     [ -e "$test_file" ] || continue
     run_suite "rostest $(basename "$test_file")" \
-      rostest --text "$test_file"
+      rostest --package=project1 --pkgdir="$package_dir" --results-base-dir="$results_dir" \
+        --results-filename="$(basename "$test_file" .test).xml" "$test_file"
   done
+  grep -ho 'SKIPPED: [^<]*' "$results_dir"/project1/rosunit-*.xml 2>/dev/null | sort -u
 fi
 
 echo "test suites: $passed_suites passed, $failed_suites failed"

@@ -243,6 +243,8 @@ def write_course_bag(path, recording, progress=None):
     total = len(messages)
     try:
         with rosbag.Bag(str(path), 'w') as bag:
+            if progress:
+                progress(0, total)
             for done, (record_time, topic, msg) in enumerate(messages, 1):
                 bag.write(topic, msg, _time(record_time))
                 if progress and done % PROGRESS_EVERY == 0:

@@ -91,7 +91,9 @@ class Recording:
 
 
 def _ramped(t, start, duration, ramp):
-    """0 -> 1 -> 0 over [start, start + duration] with half-cosine ramps; integral = duration - ramp."""
+    """0 -> 1 -> 0 over [start, start + duration] with half-cosine ramps.
+
+    Its integral is duration - ramp."""
     s = t - start
     rise = 0.5 * (1.0 - np.cos(np.pi * np.clip(s / ramp, 0.0, 1.0)))
     fall = 0.5 * (1.0 - np.cos(np.pi * np.clip((duration - s) / ramp, 0.0, 1.0)))
@@ -299,7 +301,10 @@ def simulate(config=SimulationConfig()):
     gt_times = _ground_truth_times(config, truth_rng)
     gt_pose = motion.at(gt_times)[0]
     count = len(gt_times)
-    marker_x, marker_y, marker_yaw = config.extrinsics.marker_from_base(gt_pose.T)
+    # Contiguous copies of the columns: numpy's SIMD sin/cos give results differing in the
+    # last bit on strided input depending on memory alignment, which would break determinism.
+    marker_x, marker_y, marker_yaw = config.extrinsics.marker_from_base(
+        np.ascontiguousarray(gt_pose.T))
     position = np.stack([marker_x, marker_y, np.full(count, config.marker_height)], axis=1) \
         + truth_rng.normal(0.0, config.position_noise, (count, 3))
     yaw = -wrap_angle(-(marker_yaw + truth_rng.normal(0.0, config.yaw_noise, count)))  # (-pi, pi]

@@ -1,0 +1,197 @@
+"""project1.bag_io: course bags to numpy series and back; project1.progress."""
+
+import io
+import math
+
+import genpy
+import numpy as np
+import pytest
+import rosbag
+from geometry_msgs.msg import PoseStamped
+from sensor_msgs.msg import JointState
+
+from project1.bag_io import (NO_POSITION, NON_FINITE_POSE, CourseBagError, read_course_bag,
+                             write_course_bag)
+from project1.frames import GroundTruthExtrinsics
+from project1.kinematics import WHEELS
+from project1.odometry import Skip
+from project1.progress import ProgressLine
+from project1.simulator import SimulationConfig, simulate
+
+T0 = 1649348542.0
+
+
+@pytest.fixture(scope='module')
+def recording():
+    return simulate(SimulationConfig(trajectory='rotate', duration=8.0, seed=5,
+                                     extrinsics=GroundTruthExtrinsics(time_offset=-0.02)))
+
+
+def test_round_trip(recording, tmp_path):
+    path = tmp_path / 'sim.bag'
+    write_course_bag(path, recording)
+    data = read_course_bag(path)
+    assert data.path == str(path) and data.skipped == {}
+    wheels, truth = data.wheels, data.ground_truth
+    # stamps go through secs/nsecs; float seconds near 1.6e9 resolve 2.4e-7 s
+    np.testing.assert_allclose(wheels.stamps, recording.wheel_stamps, rtol=0, atol=1e-6)
+    np.testing.assert_array_equal(wheels.position, recording.wheel_position)
+    np.testing.assert_array_equal(wheels.velocity, recording.wheel_velocity)
+    np.testing.assert_allclose(truth.stamps, recording.gt_stamps, rtol=0, atol=1e-6)
+    np.testing.assert_array_equal(np.stack([truth.x, truth.y, truth.z], axis=1),
+                                  recording.gt_position)
+    np.testing.assert_allclose(truth.yaw, recording.gt_yaw, rtol=0, atol=1e-12)
+    assert truth.frame_id == 'world'
+    assert wheels.position.shape == (len(recording.wheel_stamps), 4)
+
+
+class MessageWriter:
+    """Writes a hand-made bag, one JointState or PoseStamped at a time."""
+
+    def __init__(self, path):
+        self.bag = rosbag.Bag(str(path), 'w')
+        self.t = T0
+
+    def wheels(self, names=WHEELS, position=(1.0, 2.0, 3.0, 4.0),
+               velocity=(10.0, 20.0, 30.0, 40.0), stamp=None):
+        self.t += 0.02
+        msg = JointState()
+        msg.header.stamp = genpy.Time.from_sec(self.t if stamp is None else stamp)
+        msg.name, msg.position, msg.velocity = list(names), list(position), list(velocity)
+        self.bag.write('/wheel_states', msg, genpy.Time.from_sec(self.t))
+
+    def pose(self, x=1.0, yaw=0.5, frame='world'):
+        self.t += 0.005
+        msg = PoseStamped()
+        msg.header.stamp = genpy.Time.from_sec(self.t)
+        msg.header.frame_id = frame
+        msg.pose.position.x, msg.pose.position.z = x, 0.37
+        msg.pose.orientation.z, msg.pose.orientation.w = math.sin(yaw / 2), math.cos(yaw / 2)
+        self.bag.write('/robot/pose', msg, genpy.Time.from_sec(self.t))
+
+    def close(self):
+        self.bag.close()
+
+
+def test_wheels_by_name_and_malformed_messages_skipped(tmp_path):
+    path = tmp_path / 'hand.bag'
+    bag = MessageWriter(path)
+    bag.wheels()
+    # permuted, with an extra joint: mapped by name
+    bag.wheels(names=('rear_right', 'caster', 'front_left', 'rear_left', 'front_right'),
+               position=(4.0, 99.0, 1.0, 3.0, 2.0), velocity=(40.0, 0.0, 10.0, 30.0, 20.0))
+    # no velocity at all: kept, velocity NaN
+    bag.wheels(velocity=())
+    bag.wheels(names=('front_left', 'front_right', 'rear_left'), position=(1, 2, 3),
+               velocity=(1, 2, 3))
+    bag.wheels(position=(1.0, 2.0, 3.0))
+    bag.wheels(velocity=(1.0, 2.0))
+    bag.wheels(position=())
+    bag.wheels(position=(1.0, math.nan, 3.0, 4.0))
+    bag.wheels(velocity=(1.0, 2.0, math.inf, 4.0))
+    bag.wheels(stamp=0.0)
+    bag.pose(yaw=3.0)
+    bag.pose(x=math.nan)
+    bag.pose(yaw=-2.5)
+    bag.close()
+
+    data = read_course_bag(path)
+    assert data.skipped == {Skip.MISSING_WHEEL.value: 1, Skip.LENGTH_MISMATCH.value: 2,
+                            NO_POSITION: 1, Skip.NON_FINITE.value: 2, Skip.ZERO_STAMP.value: 1,
+                            NON_FINITE_POSE: 1}
+    wheels = data.wheels
+    np.testing.assert_array_equal(wheels.position, [[1, 2, 3, 4]] * 3)
+    np.testing.assert_array_equal(wheels.velocity[:2], [[10, 20, 30, 40]] * 2)
+    assert np.all(np.isnan(wheels.velocity[2]))
+    np.testing.assert_allclose(wheels.stamps - T0, [0.02, 0.04, 0.06], atol=1e-6)
+    np.testing.assert_allclose(data.ground_truth.yaw, [3.0, -2.5], atol=1e-12)
+    np.testing.assert_array_equal(data.ground_truth.x, [1.0, 1.0])
+
+
+def test_other_wheel_names(tmp_path):
+    path = tmp_path / 'names.bag'
+    bag = MessageWriter(path)
+    bag.wheels(names=('fl', 'fr', 'rl', 'rr'))
+    bag.close()
+    data = read_course_bag(path, wheel_names=('rr', 'rl', 'fr', 'fl'))
+    np.testing.assert_array_equal(data.wheels.position, [[4, 3, 2, 1]])
+    with pytest.raises(CourseBagError, match='no usable /wheel_states message.*1: a wheel'):
+        read_course_bag(path)
+
+
+def test_no_pose_topic_means_no_ground_truth(tmp_path):
+    path = tmp_path / 'wheels_only.bag'
+    bag = MessageWriter(path)
+    bag.wheels()
+    bag.close()
+    assert read_course_bag(path).ground_truth is None
+
+
+def test_not_a_bag(tmp_path):
+    path = tmp_path / 'text.bag'
+    path.write_text('this is not a bag\n')
+    with pytest.raises(CourseBagError, match='text.bag: not a readable bag'):
+        read_course_bag(path)
+    with pytest.raises(CourseBagError, match='cannot open bag .*No such file'):
+        read_course_bag(tmp_path / 'missing.bag')
+
+
+def test_bag_without_the_wheel_topic(tmp_path):
+    path = tmp_path / 'poses.bag'
+    bag = MessageWriter(path)
+    bag.pose()
+    bag.close()
+    with pytest.raises(CourseBagError,
+                       match=r'no /wheel_states topic \(the bag has: /robot/pose\)'):
+        read_course_bag(path)
+
+
+def test_topic_of_the_wrong_type(tmp_path):
+    path = tmp_path / 'wrong.bag'
+    bag = MessageWriter(path)
+    bag.wheels()
+    bag.pose()
+    bag.close()
+    with pytest.raises(CourseBagError, match='topic /robot/pose has type '
+                       'geometry_msgs/PoseStamped, expected sensor_msgs/JointState'):
+        read_course_bag(path, wheel_topic='/robot/pose')
+
+
+def test_unwritable_bag(recording, tmp_path):
+    with pytest.raises(CourseBagError, match='cannot write bag'):
+        write_course_bag(tmp_path / 'no_dir' / 'x.bag', recording)
+
+
+def test_progress_is_reported(recording, tmp_path):
+    path = tmp_path / 'sim.bag'
+    write_course_bag(path, recording)
+    calls = []
+    read_course_bag(path, progress=lambda done, total: calls.append((done, total)))
+    total = len(recording.wheel_stamps) + len(recording.gt_stamps)
+    assert calls[0] == (0, total) and calls[-1] == (total, total)
+    assert len(calls) >= 3 and all(a[0] <= b[0] for a, b in zip(calls, calls[1:]))
+
+
+class FakeTerminal(io.StringIO):
+    def isatty(self):
+        return True
+
+
+def test_progress_line_in_a_log_writes_start_and_end_only():
+    stream = io.StringIO()
+    progress = ProgressLine('reading x.bag', stream=stream)
+    for done in range(0, 1001, 100):
+        progress(done, 1000)
+    progress(1000, 1000)  # a repeated final call adds nothing
+    assert stream.getvalue() == 'reading x.bag: 0/1000 (0%)\nreading x.bag: 1000/1000 (100%)\n'
+
+
+def test_progress_line_on_a_terminal_redraws_one_line():
+    stream = FakeTerminal()
+    progress = ProgressLine('writing', stream=stream, min_interval=0.0)
+    for done in (0, 50, 100):
+        progress(done, 100)
+    text = stream.getvalue()
+    # \r returns to the line start, ESC [K erases what a longer earlier text left
+    assert text.count('\n') == 1 and text.endswith('\rwriting: 100/100 (100%)\x1b[K\n')
+    assert text.count('\r') == 3 and 'writing: 50/100 (50%)' in text

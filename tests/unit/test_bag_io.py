@@ -69,32 +69,33 @@ class MessageWriter:
         msg.pose.orientation.z, msg.pose.orientation.w = math.sin(yaw / 2), math.cos(yaw / 2)
         self.bag.write('/robot/pose', msg, genpy.Time.from_sec(self.t))
 
-    def close(self):
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
         self.bag.close()
 
 
 def test_wheels_by_name_and_malformed_messages_skipped(tmp_path):
     path = tmp_path / 'hand.bag'
-    bag = MessageWriter(path)
-    bag.wheels()
-    # permuted, with an extra joint: mapped by name
-    bag.wheels(names=('rear_right', 'caster', 'front_left', 'rear_left', 'front_right'),
-               position=(4.0, 99.0, 1.0, 3.0, 2.0), velocity=(40.0, 0.0, 10.0, 30.0, 20.0))
-    # no velocity at all: kept, velocity NaN
-    bag.wheels(velocity=())
-    bag.wheels(names=('front_left', 'front_right', 'rear_left'), position=(1, 2, 3),
-               velocity=(1, 2, 3))
-    bag.wheels(position=(1.0, 2.0, 3.0))
-    bag.wheels(velocity=(1.0, 2.0))
-    bag.wheels(position=())
-    bag.wheels(position=(1.0, math.nan, 3.0, 4.0))
-    bag.wheels(velocity=(1.0, 2.0, math.inf, 4.0))
-    bag.wheels(stamp=0.0)
-    bag.pose(yaw=3.0)
-    bag.pose(x=math.nan)
-    bag.pose(yaw=-2.5)
-    bag.close()
-
+    with MessageWriter(path) as bag:
+        bag.wheels()
+        # permuted, with an extra joint: mapped by name
+        bag.wheels(names=('rear_right', 'caster', 'front_left', 'rear_left', 'front_right'),
+                   position=(4.0, 99.0, 1.0, 3.0, 2.0), velocity=(40.0, 0.0, 10.0, 30.0, 20.0))
+        # no velocity at all: kept, velocity NaN
+        bag.wheels(velocity=())
+        bag.wheels(names=('front_left', 'front_right', 'rear_left'), position=(1, 2, 3),
+                   velocity=(1, 2, 3))
+        bag.wheels(position=(1.0, 2.0, 3.0))
+        bag.wheels(velocity=(1.0, 2.0))
+        bag.wheels(position=())
+        bag.wheels(position=(1.0, math.nan, 3.0, 4.0))
+        bag.wheels(velocity=(1.0, 2.0, math.inf, 4.0))
+        bag.wheels(stamp=0.0)
+        bag.pose(yaw=3.0)
+        bag.pose(x=math.nan)
+        bag.pose(yaw=-2.5)
     data = read_course_bag(path)
     assert data.skipped == {Skip.MISSING_WHEEL.value: 1, Skip.LENGTH_MISMATCH.value: 2,
                             NO_POSITION: 1, Skip.NON_FINITE.value: 2, Skip.ZERO_STAMP.value: 1,
@@ -110,9 +111,8 @@ def test_wheels_by_name_and_malformed_messages_skipped(tmp_path):
 
 def test_other_wheel_names(tmp_path):
     path = tmp_path / 'names.bag'
-    bag = MessageWriter(path)
-    bag.wheels(names=('fl', 'fr', 'rl', 'rr'))
-    bag.close()
+    with MessageWriter(path) as bag:
+        bag.wheels(names=('fl', 'fr', 'rl', 'rr'))
     data = read_course_bag(path, wheel_names=('rr', 'rl', 'fr', 'fl'))
     np.testing.assert_array_equal(data.wheels.position, [[4, 3, 2, 1]])
     with pytest.raises(CourseBagError, match='no usable /wheel_states message.*1: a wheel'):
@@ -121,9 +121,8 @@ def test_other_wheel_names(tmp_path):
 
 def test_no_pose_topic_means_no_ground_truth(tmp_path):
     path = tmp_path / 'wheels_only.bag'
-    bag = MessageWriter(path)
-    bag.wheels()
-    bag.close()
+    with MessageWriter(path) as bag:
+        bag.wheels()
     assert read_course_bag(path).ground_truth is None
 
 
@@ -138,9 +137,8 @@ def test_not_a_bag(tmp_path):
 
 def test_bag_without_the_wheel_topic(tmp_path):
     path = tmp_path / 'poses.bag'
-    bag = MessageWriter(path)
-    bag.pose()
-    bag.close()
+    with MessageWriter(path) as bag:
+        bag.pose()
     with pytest.raises(CourseBagError,
                        match=r'no /wheel_states topic \(the bag has: /robot/pose\)'):
         read_course_bag(path)
@@ -148,10 +146,9 @@ def test_bag_without_the_wheel_topic(tmp_path):
 
 def test_topic_of_the_wrong_type(tmp_path):
     path = tmp_path / 'wrong.bag'
-    bag = MessageWriter(path)
-    bag.wheels()
-    bag.pose()
-    bag.close()
+    with MessageWriter(path) as bag:
+        bag.wheels()
+        bag.pose()
     with pytest.raises(CourseBagError, match='topic /robot/pose has type '
                        'geometry_msgs/PoseStamped, expected sensor_msgs/JointState'):
         read_course_bag(path, wheel_topic='/robot/pose')

@@ -41,8 +41,8 @@ class SimulationConfig:
     seed: int = 0
     start_time: float = 1649348542.0  # wheel clock at the first message (s)
     initial_pose: tuple = (0.0, 0.0, 0.0)  # robot (base_link) pose in world at the start
-    wheel_rate: float = 49.0   # Hz; intervals jitter, clipped to 17.5-23 ms ...
-    wheel_late_probability: float = 0.003  # ... except rare late messages (25-40 ms)
+    wheel_rate: float = 49.0   # Hz; intervals jitter by 2 %, within -14 % and +13 % ...
+    wheel_late_probability: float = 0.003  # ... except rare late ones (1.25-1.95 periods)
     ground_truth_rate: float = 170.0  # Hz
     ground_truth_jitter: float = 0.002  # s, uniform +- on each pose stamp
     dropouts_per_minute: float = 4.0   # ground-truth gaps ...
@@ -242,11 +242,13 @@ class _TrueMotion:
 
 
 def _wheel_times(config, rng):
+    # The course bags' intervals: 17.9-23 ms around 20.4 ms, std 0.4 ms (SPEC allows 17-41 ms).
     period = 1.0 / config.wheel_rate
-    count = int(config.duration / 0.0175) + 1
-    intervals = np.clip(rng.normal(period, 0.0004, count), 0.0175, 0.023)
+    shortest = 0.86 * period
+    count = int(config.duration / shortest) + 1
+    intervals = np.clip(rng.normal(period, 0.02 * period, count), shortest, 1.13 * period)
     late = rng.uniform(size=count) < config.wheel_late_probability
-    intervals[late] = rng.uniform(0.025, 0.040, late.sum())
+    intervals[late] = rng.uniform(1.25 * period, 1.95 * period, late.sum())
     times = np.concatenate([[0.0], np.cumsum(intervals)])
     return times[times <= config.duration]
 

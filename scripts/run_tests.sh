@@ -22,8 +22,10 @@ run_suite() {
   fi
 }
 
+rm -rf "$top/build/test_results/unit"
 if [ "$what" = all ] || [ "$what" = unit ]; then
-  run_suite "unit tests (pytest)" /usr/bin/python3 -m pytest -q -p no:cacheprovider tests/unit
+  run_suite "unit tests (pytest)" /usr/bin/python3 -m pytest -q -p no:cacheprovider \
+    --junitxml="$top/build/test_results/unit/pytest.xml" tests/unit
 fi
 
 # ROS tests live in tests/ros, outside any package, so rostest cannot find their package by
@@ -45,5 +47,8 @@ if [ "$what" = all ] || [ "$what" = ros ]; then
   grep -ho 'SKIPPED: [^<]*' "$results_dir"/project1/rosunit-*.xml 2>/dev/null | sort -u
 fi
 
-echo "test suites: $passed_suites passed, $failed_suites failed"
+echo "test suites: $passed_suites ran clean, $failed_suites had failures"
+# One closing line over every test case (pytest's and rostest's XML results).
+/usr/bin/python3 scripts/test_summary.py "$top"/build/test_results/unit/*.xml \
+  "$top"/build/test_results/ros/project1/*.xml 2>/dev/null
 exit "$failed"

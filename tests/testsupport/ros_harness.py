@@ -6,6 +6,9 @@ generous because the machine is shared.
 """
 
 import math
+import os
+import signal
+import subprocess
 import threading
 import time
 import unittest
@@ -155,6 +158,44 @@ class WheelFeeder:
         self.publisher.publish(msg)
         self.sent += 1
         return msg.header.stamp.to_sec(), self.ticks, tuple(rpm)
+
+
+class Roslaunch:
+    """``roslaunch`` run as a command against the test's master, its output kept in a file.
+
+    ``namespace`` sets ROS_NAMESPACE, which roslaunch puts everything under."""
+
+    def __init__(self, arguments, log_path, namespace=None):
+        env = dict(os.environ)
+        if namespace:
+            env['ROS_NAMESPACE'] = namespace
+        self.log_path = log_path
+        self._log = open(log_path, 'w')
+        self.process = subprocess.Popen(['roslaunch'] + list(arguments), env=env,
+                                        stdout=self._log, stderr=subprocess.STDOUT)
+
+    def output(self):
+        with open(self.log_path) as log:
+            return log.read()
+
+    def wait(self, timeout=TIMEOUT):
+        """The exit code once roslaunch has ended by itself."""
+        try:
+            return self.process.wait(timeout)
+        except subprocess.TimeoutExpired:
+            raise AssertionError('roslaunch still running after %.0f s; its output:\n%s'
+                                 % (timeout, self.output()))
+
+    def stop(self):
+        """Ctrl-C, as a user would; killed if it does not end in time."""
+        if self.process.poll() is None:
+            self.process.send_signal(signal.SIGINT)
+            try:
+                self.process.wait(TIMEOUT)
+            except subprocess.TimeoutExpired:
+                self.process.kill()
+                self.process.wait()
+        self._log.close()
 
 
 def course_bag_or_skip(test, name):

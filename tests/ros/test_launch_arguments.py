@@ -1,0 +1,96 @@
+#!/usr/bin/env python3
+"""`roslaunch project1 project1.launch` with the initial pose arguments and a params_file
+(a YAML written here with non-nominal robot parameters): the first odom is the initial pose,
+and the odometry and wheels_rpm follow SPEC section 2 with the file's parameters. A params
+file with a bad value stops the launch with a message naming the parameter.
+Run by tests/ros/launch_arguments.test (which starts only this test node)."""
+
+import os
+import shutil
+import sys
+import tempfile
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), '..'))
+
+import rospy  # noqa: E402
+import rostest  # noqa: E402
+import yaml  # noqa: E402
+
+from testsupport import spec_reference as spec  # noqa: E402
+from testsupport.odometry_case import OdometryNodeCase  # noqa: E402
+from testsupport.ros_harness import Roslaunch  # noqa: E402
+
+CALIBRATED = spec.Robot(r=0.0712, l=0.214, w=0.158, N=38.4, T=4.5)
+INITIAL_POSE = (1.5, -0.75, 2.5)
+
+
+def write_params_file(directory, name, values):
+    path = os.path.join(directory, name)
+    with open(path, 'w') as stream:
+        yaml.safe_dump(values, stream)
+    return path
+
+
+class LaunchArgumentsTest(OdometryNodeCase):
+    ROBOT = CALIBRATED
+    INITIAL_POSE = INITIAL_POSE
+
+    @classmethod
+    def setUpClass(cls):
+        cls.directory = tempfile.mkdtemp(prefix='project1_launch_test_')
+        params_file = write_params_file(cls.directory, 'calibrated.yaml', {
+            'wheel_radius': CALIBRATED.r, 'wheel_position_x': CALIBRATED.l,
+            'wheel_position_y': CALIBRATED.w, 'encoder_cpr': CALIBRATED.N,
+            'gear_ratio': CALIBRATED.T})
+        x, y, theta = INITIAL_POSE
+        cls.launch = Roslaunch(['project1', 'project1.launch', 'params_file:=' + params_file,
+                                'initial_x:=%r' % x, 'initial_y:=%r' % y,
+                                'initial_theta:=%r' % theta],
+                               os.path.join(cls.directory, 'roslaunch.log'))
+        try:
+            cls.connect()
+        except BaseException:
+            cls.tearDownClass()
+            raise
+
+    @classmethod
+    def tearDownClass(cls):
+        cls.launch.stop()
+        shutil.rmtree(cls.directory)
+
+    def test_initial_pose(self):
+        self.assertEqual([rospy.get_param(name) for name in
+                          ('/initial_x', '/initial_y', '/initial_theta')], list(INITIAL_POSE))
+        first = self.odom.messages[0]
+        self.assertEqual(first.header.stamp, self.anchor['stamp'])
+        self.assert_odometry(self.anchor, first)
+        self.assertEqual(self.anchor['pose'], INITIAL_POSE)
+
+    def test_params_file_parameters_are_used(self):
+        state = self.state()
+        expected, outputs, _ = self.drive(25)
+        for e, (odom, cmd_vel, rpm) in zip(expected, outputs):
+            self.assert_odometry(e, odom)
+            self.assert_twist_and_rpm(e, cmd_vel, rpm)
+        self.assert_distinguishable(state, expected, 'the file parameters from the nominal',
+                                    robot=spec.NOMINAL)
+
+    def test_bad_params_file_stops_the_launch_with_a_clear_message(self):
+        params_file = write_params_file(self.directory, 'bad.yaml', {'wheel_radius': -0.07})
+        # Its own namespace, so that the node under test above keeps running.
+        bad = Roslaunch(['project1', 'project1.launch', 'params_file:=' + params_file],
+                        os.path.join(self.directory, 'bad_roslaunch.log'), namespace='/bad')
+        try:
+            bad.wait()
+            output = bad.output()
+        finally:
+            bad.stop()
+        fatal = [line for line in output.splitlines() if 'FATAL' in line]
+        self.assertEqual(len(fatal), 1, output)
+        self.assertIn('wheel_radius must be finite and positive', fatal[0])
+        self.assertNotIn('Traceback', output)
+
+
+if __name__ == '__main__':
+    rospy.init_node('test_launch_arguments')
+    rostest.rosrun('project1', 'launch_arguments', LaunchArgumentsTest)

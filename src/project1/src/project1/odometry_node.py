@@ -16,6 +16,7 @@ from dynamic_reconfigure.server import Server as ReconfigureServer
 from geometry_msgs.msg import PoseStamped, TransformStamped, TwistStamped
 from nav_msgs.msg import Odometry
 from sensor_msgs.msg import JointState
+from tf2_msgs.msg import TFMessage
 
 from project1.cfg import dynamic_recConfig
 from project1.msg import WheelSpeed
@@ -32,7 +33,9 @@ SET_POSE_RESPONSE = 'a new pose has been set'
 # Planar odometry: x, y and yaw are estimated; z, roll and pitch are not (large variance).
 DEFAULT_POSE_COVARIANCE = [1e-3, 1e-3, 1e6, 1e6, 1e6, 1e-2]
 DEFAULT_TWIST_COVARIANCE = [1e-3, 1e-3, 1e6, 1e6, 1e6, 1e-2]
-PUBLISHER_QUEUE = 1000
+# Messages per subscriber connection: a bag played at 200x makes a backlog of thousands,
+# and dropping any of them is what this node must not do (a full queue is a few tens of MB).
+PUBLISHER_QUEUE = 100000
 
 
 class ConfigError(ValueError):
@@ -83,6 +86,9 @@ class RateLimitedWarnings:
 class OdometryNode:
     def __init__(self):
         self._lock = threading.Lock()
+        # cmd_vel -> wheels_rpm has its own lock: it shares nothing with the odometry state,
+        # and waiting for the odometry lock would slow both paths down under load.
+        self._rpm_lock = threading.Lock()
         self._warnings = RateLimitedWarnings(_float_param('~warning_period', 5.0))
         self._read_parameters()
 
@@ -90,7 +96,10 @@ class OdometryNode:
         self._twist_pub = rospy.Publisher('cmd_vel', TwistStamped, queue_size=PUBLISHER_QUEUE)
         self._rpm_pub = rospy.Publisher('wheels_rpm', WheelSpeed, queue_size=PUBLISHER_QUEUE)
         self._diagnostics_pub = rospy.Publisher('/diagnostics', DiagnosticArray, queue_size=10)
-        self._tf = tf2_ros.TransformBroadcaster() if self._publish_tf else None
+        # Not tf2_ros.TransformBroadcaster: its queue of 100 drops transforms in a burst and
+        # it wraps each transform in a new TFMessage; this one is prepared once.
+        self._tf_pub = rospy.Publisher('/tf', TFMessage, queue_size=PUBLISHER_QUEUE) \
+            if self._publish_tf else None
         self._static_tf = None
         self._last_tf_stamp = None
         self._prepare_messages()
@@ -184,6 +193,7 @@ class OdometryNode:
         self._transform = TransformStamped()
         self._transform.header.frame_id = self._odom_frame
         self._transform.child_frame_id = self._base_frame
+        self._tf_msg = TFMessage([self._transform])
         self._rpm_msg = WheelSpeed()
         self._rpm_msg.header.frame_id = self._base_frame
 
@@ -218,14 +228,14 @@ class OdometryNode:
         twist = odom.twist.twist
         twist.linear.x, twist.linear.y, twist.angular.z = vx, vy, omega
         self._odom_pub.publish(odom)
-        if self._tf is not None and stamp != self._last_tf_stamp:
+        if self._tf_pub is not None and stamp != self._last_tf_stamp:
             transform = self._transform
             transform.header.stamp = stamp
             translation = transform.transform.translation
             translation.x, translation.y = x, y
             rotation = transform.transform.rotation
             rotation.z, rotation.w = qz, qw
-            self._tf.sendTransform(transform)
+            self._tf_pub.publish(self._tf_msg)
             self._last_tf_stamp = stamp
         self._twist_msg.header.stamp = stamp
         self._twist_msg.twist = twist
@@ -236,20 +246,21 @@ class OdometryNode:
         linear, angular = msg.twist.linear, msg.twist.angular
         vx, vy, omega = linear.x, linear.y, angular.z
         if not (math.isfinite(vx) and math.isfinite(vy) and math.isfinite(omega)):
-            with self._lock:
+            with self._rpm_lock:
                 self._cmd_vel_rejected += 1
             self._warnings.warn('cmd_vel', 'cmd_vel ignored: a velocity is NaN or infinite')
             return
         kin = self._kinematics
         u_fl, u_fr, u_rl, u_rr = kin.wheels_from_twist(vx, vy, omega)
-        out = self._rpm_msg
-        out.header.stamp = msg.header.stamp
-        out.rpm_fl = kin.rpm_from_wheel_speed(u_fl)
-        out.rpm_fr = kin.rpm_from_wheel_speed(u_fr)
-        out.rpm_rl = kin.rpm_from_wheel_speed(u_rl)
-        out.rpm_rr = kin.rpm_from_wheel_speed(u_rr)
-        # The cmd_vel callback runs in its own thread; the lock keeps the shared message whole.
-        with self._lock:
+        # Each cmd_vel publisher has its own callback thread; the lock keeps the shared
+        # message whole.
+        with self._rpm_lock:
+            out = self._rpm_msg
+            out.header.stamp = msg.header.stamp
+            out.rpm_fl = kin.rpm_from_wheel_speed(u_fl)
+            out.rpm_fr = kin.rpm_from_wheel_speed(u_fr)
+            out.rpm_rl = kin.rpm_from_wheel_speed(u_rl)
+            out.rpm_rr = kin.rpm_from_wheel_speed(u_rr)
             self._rpm_pub.publish(out)
 
     def _on_set_pose(self, request):
@@ -311,8 +322,9 @@ class OdometryNode:
             received, published = self._received, self._published
             skipped = dict(self._skipped)
             events = dict(self._events)
-            rejected = self._cmd_vel_rejected
             method = self._odometry.method.name
+        with self._rpm_lock:
+            rejected = self._cmd_vel_rejected
         now = time.monotonic()
         start, start_count = self._diagnostics_window
         self._diagnostics_window = (now, received)

@@ -1,0 +1,476 @@
+"""The batch calibrator: robot parameters and ground-truth extrinsics from whole bags (no ROS).
+
+Two stages, after SPEC section 4 (from ticks and ground truth only r/N and l+w are
+identifiable; N is separable only through the rad/min field):
+
+1. N from encoder ticks against the rad/min field, over all wheels and bags: tick counts
+   and rpm integrals over windows of ``CPR_WINDOW`` seconds, a ratio of sums after a
+   median/MAD outlier cut. The field lags the ticks (~60 ms) but the window sums telescope,
+   so the lag cancels.
+2. A nonlinear least-squares fit (scipy least_squares, soft-L1 loss) of the whole odometry
+   trajectories to the ground truth, jointly over all bags: r (N fixed at its estimate),
+   l+w, and the extrinsics (marker x, y in base_link, yaw offset, time offset). Each bag's
+   odometry starts on its first ground-truth pose through those extrinsics; the residuals
+   are project1.evaluation's errors, so the fit minimises what the evaluation reports.
+
+Parameters the data cannot determine (too little translation or rotation, no rad/min
+field, no ground truth) are held at their nominal (or given) values, with the reason.
+"""
+
+import math
+import time
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+from scipy.optimize import least_squares
+
+from project1.evaluation import (EvaluationError, GroundTruthMatch, coarse_samples, evaluate,
+                                 ground_truth_samples, increasing_stamps, odometry_trajectory,
+                                 travelled_distance)
+from project1.frames import GroundTruthExtrinsics
+from project1.integration import IntegrationMethod
+from project1.kinematics import SECONDS_PER_MINUTE, TWO_PI, RobotGeometry
+
+CPR_WINDOW = 1.0          # s per tick/rpm window
+CPR_MIN_RPM = 100.0       # rad/min: slower windows say little about N
+CPR_OUTLIER_MADS = 6.0
+MAX_RPM_LAG = 0.2         # s searched either way for the rad/min field's lag
+LAG_STEP = 0.005
+MIN_CPR_WINDOWS = 5
+
+MIN_DISTANCE = 0.5        # m travelled: r and the yaw offset need translation
+MIN_ROTATION = 1.0        # rad turned: l+w and the marker offset need rotation
+MIN_GROUND_TRUTH = 50     # usable ground-truth samples per bag
+
+FIT_METHOD = IntegrationMethod.RK
+HEADING_WEIGHT = 0.5      # m per rad: a heading error counts like this position error
+ROBUST_SCALE = 0.02       # m: residuals beyond this are weighted down (soft L1)
+FD_STEP = 1e-3            # finite-difference step in units of each parameter's scale
+MAX_NFEV = 100
+
+
+@dataclass(frozen=True)
+class FitParameter:
+    name: str
+    label: str
+    unit: str
+    scale: float      # a typical size of its correction (the fit works in these units)
+    bounds: tuple     # physical sanity, relative to nothing: absolute values
+
+
+# Order matters: it is the fit vector's order.
+FIT_PARAMETERS = (
+    FitParameter('wheel_radius', 'wheel radius r', 'm', 1e-3, (0.02, 0.2)),
+    FitParameter('half_size_sum', 'l + w', 'm', 5e-3, (0.1, 1.0)),
+    FitParameter('marker_x', 'marker x (base_link)', 'm', 1e-2, (-0.5, 0.5)),
+    FitParameter('marker_y', 'marker y (base_link)', 'm', 1e-2, (-0.5, 0.5)),
+    FitParameter('yaw_offset', 'yaw offset', 'rad', 1e-2, (-0.5, 0.5)),
+    FitParameter('time_offset', 'time offset', 's', 1e-2, (-0.5, 0.5)),
+)
+FIT_NAMES = tuple(p.name for p in FIT_PARAMETERS)
+HOLDABLE = FIT_NAMES + ('encoder_cpr',)
+
+
+class CalibrationError(ValueError):
+    """Input that gives nothing to calibrate; the message says why in one line."""
+
+
+@dataclass
+class Course:
+    """One bag, cleaned for calibration: times relative to its first wheel stamp."""
+
+    name: str
+    origin: float                 # wheel stamp subtracted from every time (s)
+    stamps: np.ndarray            # wheel stamps, strictly increasing
+    ticks: np.ndarray             # (n, 4) WHEELS order
+    rpm: np.ndarray               # (n, 4) motor rad/min, NaN where absent
+    ground_truth: object = None   # evaluation.GroundTruthSamples on the same time origin
+    notes: list = field(default_factory=list)
+
+    @property
+    def duration(self):
+        return float(self.stamps[-1] - self.stamps[0])
+
+
+def prepare_course(data, name=None):
+    """Course from bag_io.CourseData, with a note for everything left out."""
+    name = name or data.path
+    wheels = data.wheels
+    notes = ['%d wheel message(s) skipped: %s' % (count, reason)
+             for reason, count in sorted(data.skipped.items())]
+    keep = increasing_stamps(wheels.stamps)
+    dropped = int(np.count_nonzero(~keep))
+    if dropped:
+        notes.append('%d wheel message(s) left out: stamp not later than an earlier one '
+                     '(non-monotonic stamps)' % dropped)
+    if np.count_nonzero(keep) < 2:
+        raise CalibrationError('%s: fewer than two wheel messages with increasing stamps'
+                               % name)
+    origin = float(wheels.stamps[keep][0])
+    course = Course(name, origin, wheels.stamps[keep] - origin, wheels.position[keep],
+                    wheels.velocity[keep], notes=notes)
+    if data.ground_truth is None or len(data.ground_truth.stamps) == 0:
+        notes.append('no ground truth (/robot/pose): used for N only')
+        return course
+    samples = ground_truth_samples(data.ground_truth)
+    samples.stamps = samples.stamps - origin
+    for reason, count in sorted(samples.excluded.items()):
+        notes.append('%d ground-truth sample(s) left out: %s' % (count, reason))
+    if len(samples.stamps) < MIN_GROUND_TRUTH:
+        notes.append('only %d usable ground-truth sample(s): used for N only'
+                     % len(samples.stamps))
+        return course
+    course.ground_truth = samples
+    return course
+
+
+@dataclass
+class Estimate:
+    value: float
+    sigma: float        # 1-sigma; NaN-free: 0 for held values
+    source: str         # what it was estimated from, or why it was held
+    held: bool = False
+
+
+def _rpm_integral(course):
+    """(n, 4) running integral of the rad/min field over the wheel stamps (trapezoid)."""
+    steps = 0.5 * (course.rpm[1:] + course.rpm[:-1]) * np.diff(course.stamps)[:, None]
+    return np.vstack([np.zeros((1, 4)), np.cumsum(steps, axis=0)])
+
+
+def _rpm_lag(courses):
+    """How late the rad/min field reports the wheel motion (s): the shift that best fits
+    the field's running integral to the tick count (on a LAG_STEP grid, refined by a
+    parabola). Counts are smooth where rates are noisy, so the minimum is well defined."""
+    lags = np.arange(-MAX_RPM_LAG, MAX_RPM_LAG + 0.5 * LAG_STEP, LAG_STEP)
+    cost = np.zeros(len(lags))
+    for course in courses:
+        integral = _rpm_integral(course)
+        if not np.all(np.isfinite(integral[-1])):
+            continue
+        inner = (course.stamps >= course.stamps[0] + MAX_RPM_LAG) & \
+            (course.stamps <= course.stamps[-1] - MAX_RPM_LAG)
+        times = course.stamps[inner]
+        for wheel in range(4):
+            ticks = course.ticks[inner, wheel] - np.mean(course.ticks[inner, wheel])
+            for k, lag in enumerate(lags):
+                shifted = np.interp(times + lag, course.stamps, integral[:, wheel])
+                shifted -= np.mean(shifted)
+                scale = np.dot(shifted, ticks) / max(np.dot(shifted, shifted), 1e-12)
+                cost[k] += np.sum((ticks - scale * shifted) ** 2)
+    best = int(np.argmin(cost))
+    if 0 < best < len(lags) - 1:
+        left, centre, right = cost[best - 1:best + 2]
+        curvature = left - 2 * centre + right
+        if curvature > 0:
+            return float(lags[best] + 0.5 * LAG_STEP * (left - right) / curvature)
+    return float(lags[best])
+
+
+def _window_sums(course, lag):
+    """Per window and wheel: ticks counted, and the integral (rad/min * s) of the rad/min
+    field over the same window shifted by ``lag``."""
+    stamps, ticks = course.stamps, course.ticks
+    edges = np.unique(np.append(np.searchsorted(stamps, np.arange(stamps[0], stamps[-1],
+                                                                  CPR_WINDOW)),
+                                len(stamps) - 1))
+    cumulative = _rpm_integral(course)
+    at = stamps[edges] + lag
+    integral = np.diff(np.stack([np.interp(at, stamps, cumulative[:, k]) for k in range(4)],
+                                axis=1), axis=0)
+    counted = np.diff(ticks[edges], axis=0)
+    duration = np.diff(stamps[edges])[:, None]
+    return counted.ravel(), integral.ravel(), np.repeat(duration, 4, axis=1).ravel()
+
+
+def estimate_encoder_cpr(courses):
+    """Estimate of N from ticks against the rad/min field, or None and the reason."""
+    lag = _rpm_lag(courses)
+    counted, integral, duration = (np.concatenate(parts) for parts in
+                                   zip(*(_window_sums(course, lag) for course in courses)))
+    finite = np.isfinite(integral)
+    moving = finite & (np.abs(integral) >= CPR_MIN_RPM * duration)
+    if np.count_nonzero(moving) < MIN_CPR_WINDOWS:
+        if not finite.any():
+            return None, 'the wheel messages have no velocity (rad/min) field'
+        return None, ('too little wheel motion: %d window(s) of %g s with a wheel over '
+                      '%g rad/min (need %d)' % (np.count_nonzero(moving), CPR_WINDOW,
+                                                CPR_MIN_RPM, MIN_CPR_WINDOWS))
+    y = TWO_PI * SECONDS_PER_MINUTE * counted[finite]  # = N * integral, ideally
+    x = integral[finite]
+    first = float(np.median(y[moving[finite]] / x[moving[finite]]))
+    residual = y - first * x
+    spread = 1.4826 * np.median(np.abs(residual[moving[finite]]))
+    inlier = np.abs(residual) <= CPR_OUTLIER_MADS * max(spread, 1e-9 * np.max(np.abs(y)))
+    x, y = x[inlier], y[inlier]
+    weight = np.abs(x)
+    value = float(np.sum(y * np.sign(x)) / np.sum(weight))
+    sigma = float(math.sqrt(np.sum((np.sign(x) * y - value * weight) ** 2)) / np.sum(weight))
+    return Estimate(value, sigma, 'ticks against the rad/min field (%.0f ms late), %d '
+                    'wheel-windows of %g s, %d outlier(s) cut'
+                    % (1000 * lag, len(x), CPR_WINDOW, np.count_nonzero(~inlier))), None
+
+
+def _motion(course, geometry):
+    """(distance travelled by the ground truth, rotation turned by the odometry) of a bag."""
+    trajectory = odometry_trajectory(course.stamps, course.ticks, geometry, FIT_METHOD)
+    rotation = float(np.sum(np.abs(np.diff(coarse_samples(trajectory.stamps,
+                                                          trajectory.theta)))))
+    gt = course.ground_truth
+    return travelled_distance(gt.stamps, gt.x, gt.y), rotation
+
+
+def _identifiability(courses, geometry, hold):
+    """Which fit parameters the motion determines: {name: reason held} for the others."""
+    distance = rotation = 0.0
+    for course in courses:
+        d, r = _motion(course, geometry)
+        distance, rotation = distance + d, rotation + r
+    held = {}
+    few_metres = 'too little translation (%.2f m travelled, need %g m)' % (distance, MIN_DISTANCE)
+    few_turns = 'too little rotation (%.2f rad turned, need %g rad)' % (rotation, MIN_ROTATION)
+    if distance < MIN_DISTANCE:
+        held['wheel_radius'] = few_metres
+        held['yaw_offset'] = few_metres
+    if rotation < MIN_ROTATION:
+        held['half_size_sum'] = few_turns + ': l+w shows only in turns'
+        held['marker_x'] = held['marker_y'] = few_turns + ': the lever arm shows only in turns'
+    if distance < MIN_DISTANCE and rotation < MIN_ROTATION:
+        held['time_offset'] = 'the robot hardly moved'
+    for name in set(hold) & set(FIT_NAMES):
+        held[name] = 'held on request (--hold)'
+    return held, distance, rotation
+
+
+def _with_values(geometry, extrinsics, names, values):
+    """(geometry, extrinsics) with the named fit parameters set (l, w by the nominal ratio)."""
+    g, e = {}, {}
+    for name, value in zip(names, values):
+        if name == 'half_size_sum':
+            share = geometry.wheel_position_x / geometry.half_size_sum
+            g['wheel_position_x'], g['wheel_position_y'] = share * value, (1 - share) * value
+        elif name == 'wheel_radius':
+            g[name] = value
+        else:
+            e[name] = value
+    return replace(geometry, **g), replace(extrinsics, **e)
+
+
+def _parameter_value(geometry, extrinsics, name):
+    if name == 'half_size_sum':
+        return geometry.half_size_sum
+    if name == 'wheel_radius':
+        return geometry.wheel_radius
+    return getattr(extrinsics, name)
+
+
+class _TrajectoryFit:
+    """Residuals of all bags' odometry against their ground truth, for least_squares."""
+
+    def __init__(self, courses, geometry, extrinsics, names):
+        self.courses = courses
+        self.geometry, self.extrinsics = geometry, extrinsics
+        self.names = names
+        self.parameters = [p for p in FIT_PARAMETERS if p.name in names]
+        self.start = np.array([_parameter_value(geometry, extrinsics, n) for n in names])
+        self.scale = np.array([p.scale for p in self.parameters])
+        self.matches = []
+        for course in courses:
+            nominal = odometry_trajectory(course.stamps, course.ticks, geometry, FIT_METHOD)
+            self.matches.append(GroundTruthMatch(
+                course.ground_truth, course.stamps[0], course.stamps[-1],
+                nominal.rest_until(), extrinsics.time_offset))
+        self.evaluations = 0
+
+    def values(self, q):
+        return self.start + self.scale * q
+
+    def models(self, q):
+        return _with_values(self.geometry, self.extrinsics, self.names, self.values(q))
+
+    def residuals(self, q):
+        self.evaluations += 1
+        geometry, extrinsics = self.models(q)
+        parts = []
+        for course, match in zip(self.courses, self.matches):
+            trajectory = odometry_trajectory(course.stamps, course.ticks, geometry, FIT_METHOD)
+            ex, ey, eyaw = match.errors(trajectory, extrinsics)
+            parts += [ex, ey, HEADING_WEIGHT * eyaw]
+        return np.concatenate(parts)
+
+    def jacobian(self, q):
+        base = self.residuals(q)
+        columns = []
+        for k in range(len(q)):
+            moved = q.copy()
+            moved[k] += FD_STEP
+            columns.append((self.residuals(moved) - base) / FD_STEP)
+        return np.stack(columns, axis=1)
+
+    def bounds(self):
+        low = np.array([p.bounds[0] for p in self.parameters])
+        high = np.array([p.bounds[1] for p in self.parameters])
+        return (low - self.start) / self.scale, (high - self.start) / self.scale
+
+    def streams(self):
+        """Lengths of the residual blocks (per bag and component), for the correlation."""
+        return [len(match.stamps) for match in self.matches for _ in range(3)]
+
+
+def _correlation_time(residuals, lengths):
+    """Integrated autocorrelation time (in samples) of the residual blocks, sample-weighted.
+
+    Neighbouring ground-truth samples share the odometry's drift, so they are not
+    independent; the formal covariance is scaled by this factor.
+    """
+    total, weight, start = 0.0, 0, 0
+    for length in lengths:
+        block = residuals[start:start + length]
+        start += length
+        block = block - np.mean(block)
+        variance = np.dot(block, block)
+        if length < 10 or variance == 0.0:
+            continue
+        spectrum = np.fft.rfft(block, 2 * length)
+        acf = np.fft.irfft(spectrum * np.conj(spectrum))[:length] / variance
+        negative = np.flatnonzero(acf[1:] <= 0.0)
+        cut = negative[0] + 1 if len(negative) else length
+        tau = 1.0 + 2.0 * np.sum(acf[1:cut])
+        total += min(max(tau, 1.0), length / 2.0) * length
+        weight += length
+    return total / weight if weight else 1.0
+
+
+def _covariance(result, fit):
+    """1-sigma covariance of the fit values: Gauss-Newton with robust weights, scaled for
+    correlated residuals."""
+    jac = result.jac  # least_squares scales it by the loss's weights already
+    m, n = jac.shape
+    z = (result.fun / ROBUST_SCALE) ** 2
+    weighted = result.fun / np.sqrt(np.sqrt(1.0 + z))  # soft L1: weight (1 + z)^-1/2
+    variance = float(np.dot(weighted, weighted)) / max(m - n, 1)
+    tau = _correlation_time(weighted, fit.streams())
+    try:
+        inverse = np.linalg.inv(jac.T @ jac)
+    except np.linalg.LinAlgError:
+        inverse = np.linalg.pinv(jac.T @ jac)
+    return inverse * variance * tau * np.outer(fit.scale, fit.scale), tau
+
+
+@dataclass
+class CalibrationResult:
+    geometry: RobotGeometry
+    extrinsics: GroundTruthExtrinsics
+    estimates: dict             # parameter name -> Estimate (FIT_NAMES, encoder_cpr, gear_ratio)
+    courses: list
+    fit_seconds: float = 0.0
+    fit_iterations: int = 0
+    fit_evaluations: int = 0
+    correlation_time: float = 1.0
+    distance: float = 0.0
+    rotation: float = 0.0
+    warnings: list = field(default_factory=list)
+
+    @property
+    def estimated(self):
+        return [name for name, estimate in self.estimates.items() if not estimate.held]
+
+
+def calibrate(courses, nominal=None, nominal_extrinsics=None, hold=()):
+    """CalibrationResult for a list of Course; CalibrationError if nothing is identifiable."""
+    geometry = nominal or RobotGeometry()
+    extrinsics = nominal_extrinsics or GroundTruthExtrinsics()
+    unknown = sorted(set(hold) - set(HOLDABLE))
+    if unknown:
+        raise CalibrationError('cannot hold %s: the parameters are %s'
+                               % (', '.join(unknown), ', '.join(HOLDABLE)))
+    estimates = {'gear_ratio': Estimate(geometry.gear_ratio, 0.0, 'held: T is not separable '
+                                        'from r (ticks give r/(N T), rpm gives N)', True)}
+    warnings = []
+    if 'encoder_cpr' in hold:
+        cpr, why = None, 'held on request (--hold)'
+    else:
+        cpr, why = estimate_encoder_cpr(courses)
+    if cpr is None:
+        estimates['encoder_cpr'] = Estimate(geometry.encoder_cpr, 0.0, 'held: ' + why, True)
+    else:
+        estimates['encoder_cpr'] = cpr
+        geometry = replace(geometry, encoder_cpr=cpr.value)
+    radius_note = '' if cpr else ' (with N held, r stands for r/N times N)'
+
+    with_truth = [course for course in courses if course.ground_truth is not None]
+    result = CalibrationResult(geometry, extrinsics, estimates, courses, warnings=warnings)
+    if not with_truth:
+        for p in FIT_PARAMETERS:
+            estimates[p.name] = Estimate(_parameter_value(geometry, extrinsics, p.name), 0.0,
+                                         'held: no bag has usable ground truth', True)
+        _check_anything_estimated(result)
+        return result
+
+    held, result.distance, result.rotation = _identifiability(with_truth, geometry, hold)
+    names = [p.name for p in FIT_PARAMETERS if p.name not in held]
+    for name, reason in held.items():
+        estimates[name] = Estimate(_parameter_value(geometry, extrinsics, name), 0.0,
+                                   'held: ' + reason, True)
+    if names:
+        fit = _TrajectoryFit(with_truth, geometry, extrinsics, names)
+        began = time.monotonic()
+        solution = least_squares(fit.residuals, np.zeros(len(names)), jac=fit.jacobian,
+                                 bounds=fit.bounds(), loss='soft_l1', f_scale=ROBUST_SCALE,
+                                 x_scale=1.0, max_nfev=MAX_NFEV)
+        result.fit_seconds = time.monotonic() - began
+        result.fit_iterations = int(solution.nfev)
+        result.fit_evaluations = fit.evaluations
+        values = fit.values(solution.x)
+        covariance, result.correlation_time = _covariance(solution, fit)
+        sigma = np.sqrt(np.clip(np.diag(covariance), 0.0, None))
+        source = 'trajectory fit to the ground truth of %d bag(s)' % len(with_truth)
+        for p, value, s in zip(fit.parameters, values, sigma):
+            estimates[p.name] = Estimate(float(value), float(s), source +
+                                         (radius_note if p.name == 'wheel_radius' else ''))
+            low, high = p.bounds
+            if min(value - low, high - value) < 1e-6 * (high - low):
+                warnings.append('%s ended at its bound %g %s: the fit is not trustworthy'
+                                % (p.label, low if value - low < high - value else high,
+                                   p.unit))
+        if not solution.success:
+            warnings.append('the trajectory fit stopped without converging: %s'
+                            % solution.message)
+        result.geometry, result.extrinsics = _with_values(geometry, extrinsics, names, values)
+    _check_anything_estimated(result)
+    return result
+
+
+def _check_anything_estimated(result):
+    if not result.estimated:
+        reasons = '; '.join('%s %s' % (name, e.source) for name, e in result.estimates.items()
+                            if name != 'gear_ratio')
+        raise CalibrationError('nothing could be estimated: ' + reasons)
+
+
+NOMINAL, CALIBRATED = 'nominal', 'calibrated'
+REPORT_METHODS = (IntegrationMethod.EULER, IntegrationMethod.RK)
+
+
+def course_evaluations(course, geometry, extrinsics, methods=REPORT_METHODS):
+    """{method: Evaluation} of a course with given parameters (EvaluationError if none)."""
+    if course.ground_truth is None:
+        raise EvaluationError('%s has no usable ground truth' % course.name)
+    return {method: evaluate(odometry_trajectory(course.stamps, course.ticks, geometry,
+                                                 method), course.ground_truth, extrinsics)
+            for method in methods}
+
+
+def comparison(result, nominal=None, nominal_extrinsics=None):
+    """{course name: {NOMINAL/CALIBRATED: {method: Evaluation}}} for the bags with truth."""
+    nominal = nominal or RobotGeometry()
+    nominal_extrinsics = nominal_extrinsics or GroundTruthExtrinsics()
+    table = {}
+    for course in result.courses:
+        if course.ground_truth is None:
+            continue
+        table[course.name] = {
+            NOMINAL: course_evaluations(course, nominal, nominal_extrinsics),
+            CALIBRATED: course_evaluations(course, result.geometry, result.extrinsics)}
+    return table
+

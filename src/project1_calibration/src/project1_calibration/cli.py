@@ -1,0 +1,307 @@
+"""The offline commands (no master): ``calibrate`` and ``evaluate``.
+
+    rosrun project1_calibration calibrate BAG [BAG ...] --output params.yaml [--plot DIR]
+    rosrun project1_calibration evaluate BAG --params params.yaml [--plot DIR]
+
+Both read course bags with project1.bag_io (progress on stderr) and report the errors
+against the ground truth through project1.evaluation; ``calibrate`` fits the parameters
+(batch.calibrate) and writes them in the params-file format the odometry node loads.
+"""
+
+import argparse
+import os
+import sys
+import time
+
+from project1.bag_io import POSE_TOPIC, WHEEL_TOPIC, CourseBagError, read_course_bag
+from project1.evaluation import EvaluationError
+from project1.frames import GroundTruthExtrinsics
+from project1.integration import IntegrationMethod
+from project1.kinematics import RobotGeometry
+from project1.params_file import ParamsFileError, load_params_file, write_params_file
+from project1.progress import ProgressLine
+
+from .batch import (CALIBRATED, HOLDABLE, NOMINAL, REPORT_METHODS,
+                    CalibrationError, calibrate, comparison, course_evaluations,
+                    prepare_course)
+
+METHOD_NAMES = {IntegrationMethod.EULER: 'Euler', IntegrationMethod.RK: 'RK',
+                IntegrationMethod.EXACT: 'Exact'}
+
+# (estimate key, row label, unit, digits) in report order; l and w are derived from l+w.
+REPORT_ROWS = (
+    ('encoder_cpr', 'N  encoder_cpr', '', 4),
+    ('wheel_radius', 'r  wheel_radius', 'm', 6),
+    ('half_size_sum', 'l+w', 'm', 5),
+    ('wheel_position_x', 'l  wheel_position_x', 'm', 5),
+    ('wheel_position_y', 'w  wheel_position_y', 'm', 5),
+    ('gear_ratio', 'T  gear_ratio', '', 3),
+    ('marker_x', 'ground_truth/marker_x', 'm', 4),
+    ('marker_y', 'ground_truth/marker_y', 'm', 4),
+    ('yaw_offset', 'ground_truth/yaw_offset', 'rad', 4),
+    ('time_offset', 'ground_truth/time_offset', 's', 4),
+)
+
+
+class CommandError(Exception):
+    """A user error: printed as one line, exit status 2."""
+
+
+def _nominal_value(geometry, extrinsics, key):
+    if key == 'half_size_sum':
+        return geometry.half_size_sum
+    if hasattr(geometry, key):
+        return getattr(geometry, key)
+    return getattr(extrinsics, key)
+
+
+def _unique_names(paths):
+    names = [os.path.basename(path) for path in paths]
+    return [path if names.count(name) > 1 else name for path, name in zip(paths, names)]
+
+
+def read_bags(paths, wheel_topic, pose_topic):
+    """Courses of the bags (progress on stderr); CommandError naming a bag that fails."""
+    courses = []
+    for path, name in zip(paths, _unique_names(paths)):
+        try:
+            data = read_course_bag(path, wheel_topic=wheel_topic, pose_topic=pose_topic,
+                                   progress=ProgressLine('reading %s' % name))
+            courses.append(prepare_course(data, name))
+        except (CourseBagError, CalibrationError) as error:
+            raise CommandError(str(error))
+    return courses
+
+
+def _load_params(path):
+    if not path:
+        return RobotGeometry(), GroundTruthExtrinsics()
+    try:
+        return load_params_file(path)
+    except ParamsFileError as error:
+        raise CommandError(str(error))
+
+
+def _format_value(value, digits):
+    return '%.*f' % (digits, value)
+
+
+def parameter_table(result, nominal, nominal_extrinsics):
+    """Lines of the estimates table: nominal, estimate, 1-sigma, where it came from."""
+    geometry = result.geometry
+    estimates = dict(result.estimates)
+    share = nominal.wheel_position_x / nominal.half_size_sum
+    size = estimates['half_size_sum']
+    split = 'l+w split by the nominal ratio l/(l+w) = %.4f' % share
+    for key, part in (('wheel_position_x', share), ('wheel_position_y', 1.0 - share)):
+        estimates[key] = type(size)(getattr(geometry, key), part * size.sigma,
+                                    size.source if size.held else split, size.held)
+    lines = ['%-30s %12s %12s %10s  %s' % ('parameter', 'nominal', 'estimate', '1-sigma',
+                                           'from')]
+    for key, label, unit, digits in REPORT_ROWS:
+        estimate = estimates[key]
+        name = '%s (%s)' % (label, unit) if unit else label
+        sigma = '-' if estimate.held else _format_value(estimate.sigma, digits)
+        lines.append('%-30s %12s %12s %10s  %s' % (
+            name, _format_value(_nominal_value(nominal, nominal_extrinsics, key), digits),
+            _format_value(estimate.value, digits), sigma, estimate.source))
+    return lines
+
+
+def error_table(table):
+    """Lines of the per-bag error figures: {bag: {params label: {method: Evaluation}}}."""
+    lines = ['%-14s %-11s %-6s %9s %9s %9s %9s %13s %9s' % (
+        'bag', 'parameters', 'method', 'RMSE (m)', 'mean (m)', 'max (m)', 'final (m)',
+        'heading (deg)', 'final/m')]
+    for bag, rows in table.items():
+        for label, evaluations in rows.items():
+            for method, evaluation in evaluations.items():
+                lines.append('%-14s %-11s %-6s %9.4f %9.4f %9.4f %9.4f %13.2f %8.2f%%' % (
+                    bag, label, METHOD_NAMES[method], evaluation.rmse, evaluation.mean,
+                    evaluation.max, evaluation.final,
+                    57.29577951308232 * evaluation.heading_rmse,
+                    100.0 * evaluation.final_per_metre))
+    return lines
+
+
+def _improvement_lines(table):
+    lines = []
+    for bag, rows in table.items():
+        if NOMINAL in rows and CALIBRATED in rows:
+            for method in REPORT_METHODS:
+                before, after = rows[NOMINAL][method].rmse, rows[CALIBRATED][method].rmse
+                if after > 0:
+                    lines.append('%s, %s: RMSE %.4f m -> %.4f m (%.1fx smaller)'
+                                 % (bag, METHOD_NAMES[method], before, after, before / after))
+    return lines
+
+
+def write_plots(directory, table):
+    """Trajectory and error PNGs per bag (RK): the paths written."""
+    try:
+        os.makedirs(directory, exist_ok=True)
+    except OSError as error:
+        raise CommandError('cannot create plot directory %s: %s'
+                           % (directory, error.strerror or error))
+    from project1.plotting import plot_errors, plot_trajectories  # matplotlib: only if asked
+    written = []
+    for bag, rows in table.items():
+        stem = os.path.splitext(os.path.basename(bag))[0]
+        chosen = {label: evaluations[IntegrationMethod.RK] for label, evaluations in rows.items()}
+        try:
+            written.append(plot_trajectories(os.path.join(directory, stem + '_trajectory.png'),
+                                             chosen, '%s: odometry (RK) over ground truth' % bag))
+            written.append(plot_errors(os.path.join(directory, stem + '_errors.png'), chosen,
+                                       '%s: odometry (RK) error against ground truth' % bag))
+        except OSError as error:
+            raise CommandError('cannot write plots in %s: %s'
+                               % (directory, error.strerror or error))
+    return written
+
+
+def _course_line(course):
+    samples = len(course.ground_truth.stamps) if course.ground_truth is not None else 0
+    return '  %s: %.1f s, %d wheel messages, %d usable ground-truth samples' % (
+        course.name, course.duration, len(course.stamps), samples)
+
+
+def _common_arguments(parser):
+    parser.add_argument('--plot', metavar='DIR', help='write PNG plots into DIR')
+    parser.add_argument('--wheel-topic', default=WHEEL_TOPIC)
+    parser.add_argument('--pose-topic', default=POSE_TOPIC)
+
+
+def _calibrate_parser():
+    parser = argparse.ArgumentParser(
+        prog='calibrate',
+        description='Calibrate the mecanum robot (N from the rad/min field, r and l+w and the '
+                    'ground-truth extrinsics from a fit of whole odometry trajectories to the '
+                    'ground truth) from one or more course bags; write a params file.')
+    parser.add_argument('bags', nargs='+', metavar='BAG')
+    parser.add_argument('--output', '-o', required=True, metavar='PARAMS.yaml',
+                        help='params file to write (the odometry launch file loads it)')
+    parser.add_argument('--initial', metavar='PARAMS.yaml',
+                        help='nominal values (held parameters keep them; default: the '
+                             "assignment's r=0.07, l=0.2, w=0.169, N=42, T=5, no marker offset)")
+    parser.add_argument('--hold', action='append', default=[], choices=HOLDABLE,
+                        help='keep this parameter at its nominal value (repeatable)')
+    _common_arguments(parser)
+    return parser
+
+
+def calibrate_main(argv=None):
+    parser = _calibrate_parser()
+    args = parser.parse_args(argv)
+    began = time.monotonic()
+    try:
+        nominal, nominal_extrinsics = _load_params(args.initial)
+        courses = read_bags(args.bags, args.wheel_topic, args.pose_topic)
+        read_seconds = time.monotonic() - began
+        result = calibrate(courses, nominal, nominal_extrinsics, hold=args.hold)
+        table = comparison(result, nominal, nominal_extrinsics)
+        report = calibration_report(result, table, nominal, nominal_extrinsics)
+        _write_output(args.output, result)
+        plots = write_plots(args.plot, table) if args.plot else []
+    except CommandError as error:
+        parser.exit(2, 'calibrate: error: %s\n' % error)
+    except CalibrationError as error:
+        parser.exit(1, 'calibrate: %s\n' % error)
+    total = time.monotonic() - began
+    print('\n'.join(report))
+    print()
+    print('calibrated %d bag(s) in %.2f s (reading %.2f s, trajectory fit %.2f s: %d '
+          'iterations, %d odometry runs)' % (len(courses), total, read_seconds,
+                                             result.fit_seconds, result.fit_iterations,
+                                             result.fit_evaluations))
+    print('wrote %s' % args.output)
+    for path in plots:
+        print('wrote %s' % path)
+
+
+def calibration_report(result, table, nominal, nominal_extrinsics):
+    lines = ['bags:'] + [_course_line(course) for course in result.courses]
+    notes = ['  %s: %s' % (course.name, note) for course in result.courses
+             for note in course.notes]
+    if notes:
+        lines += ['', 'input notes:'] + notes
+    lines += ['', 'estimates:'] + parameter_table(result, nominal, nominal_extrinsics)
+    held = [(key, estimate.source) for key, estimate in result.estimates.items()
+            if estimate.held]
+    if held:
+        lines += ['', 'held at nominal (or --initial) values:']
+        lines += ['  %s: %s' % (key, source) for key, source in held]
+    lines += ['', 'motion in the fit: %.2f m travelled, %.2f rad turned; 1-sigma from the '
+              "fit's Jacobian, scaled for residuals correlated over %.0f ground-truth samples"
+              % (result.distance, result.rotation, result.correlation_time)]
+    if result.warnings:
+        lines += ['', 'warnings:'] + ['  ' + warning for warning in result.warnings]
+    if table:
+        lines += ['', 'errors against the ground truth (OptiTrack marker position; nominal = '
+                  'nominal parameters without marker extrinsics):']
+        lines += error_table(table)
+        lines += [''] + _improvement_lines(table)
+    return lines
+
+
+def _write_output(path, result):
+    estimated = ', '.join(name for name in result.estimated)
+    held = ', '.join(name for name, e in result.estimates.items() if e.held)
+    try:
+        write_params_file(path, result.geometry, result.extrinsics, comment=(
+            'robot parameters calibrated by: rosrun project1_calibration calibrate %s\n'
+            'estimated: %s\nheld: %s' % (' '.join(c.name for c in result.courses),
+                                         estimated, held)))
+    except OSError as error:
+        raise CommandError('cannot write %s: %s' % (path, error.strerror or error))
+
+
+def _evaluate_parser():
+    parser = argparse.ArgumentParser(
+        prog='evaluate',
+        description='Odometry errors of one course bag against its ground truth with given '
+                    'parameters (and with the nominal ones, for comparison).')
+    parser.add_argument('bag', metavar='BAG')
+    parser.add_argument('--params', required=True, metavar='PARAMS.yaml',
+                        help='params file (e.g. the output of calibrate)')
+    parser.add_argument('--method', action='append', metavar='METHOD',
+                        help='euler, rk or exact (repeatable; default: euler and rk)')
+    _common_arguments(parser)
+    return parser
+
+
+def evaluate_main(argv=None):
+    parser = _evaluate_parser()
+    args = parser.parse_args(argv)
+    try:
+        methods = tuple(IntegrationMethod.parse(m) for m in args.method) if args.method \
+            else REPORT_METHODS
+    except ValueError as error:
+        parser.exit(2, 'evaluate: error: %s\n' % error)
+    try:
+        geometry, extrinsics = _load_params(args.params)
+        course, = read_bags([args.bag], args.wheel_topic, args.pose_topic)
+        if course.ground_truth is None:
+            raise CommandError('%s: no usable ground truth on %s: nothing to evaluate against'
+                               % (course.name, args.pose_topic))
+        rows = {NOMINAL: course_evaluations(course, RobotGeometry(), GroundTruthExtrinsics(),
+                                            methods),
+                os.path.basename(args.params): course_evaluations(course, geometry,
+                                                                   extrinsics, methods)}
+        plots = write_plots(args.plot, {course.name: rows}) \
+            if args.plot and IntegrationMethod.RK in methods else []
+    except (CommandError, EvaluationError) as error:
+        parser.exit(2, 'evaluate: error: %s\n' % error)
+    lines = ['bag:', _course_line(course)]
+    lines += ['  %s: %s' % (course.name, note) for note in course.notes]
+    lines += ['', 'parameters (%s): r=%.6f l=%.5f w=%.5f N=%.4f T=%.3f; marker (%.4f, %.4f) m, '
+              'yaw offset %.4f rad, time offset %.4f s' % (
+                  args.params, geometry.wheel_radius, geometry.wheel_position_x,
+                  geometry.wheel_position_y, geometry.encoder_cpr, geometry.gear_ratio,
+                  extrinsics.marker_x, extrinsics.marker_y, extrinsics.yaw_offset,
+                  extrinsics.time_offset), '']
+    print('\n'.join(lines + error_table({course.name: rows})))
+    for path in plots:
+        print('wrote %s' % path)
+    if args.plot and not plots:
+        print('no plots: they show the RK odometry; add --method rk', file=sys.stderr)
+

@@ -141,9 +141,11 @@ class OdometryNode:
         except ParamsFileError as error:
             raise ConfigError(str(error))
         try:
-            initial_pose = Pose2D(_float_param('/initial_x', 0.0),
-                                  _float_param('/initial_y', 0.0),
-                                  _float_param('/initial_theta', 0.0))
+            # Relative names: /initial_x at the top level (SPEC), the launch namespace's own
+            # under ROS_NAMESPACE or a <group ns>, where project1.launch sets them.
+            initial_pose = Pose2D(_float_param('initial_x', 0.0),
+                                  _float_param('initial_y', 0.0),
+                                  _float_param('initial_theta', 0.0))
             wheel_names = rospy.get_param('~wheel_names', list(WHEELS))
             if not isinstance(wheel_names, list) or not all(
                     isinstance(name, str) for name in wheel_names):

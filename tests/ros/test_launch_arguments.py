@@ -15,10 +15,11 @@ sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), '..'
 import rospy  # noqa: E402
 import rostest  # noqa: E402
 import yaml  # noqa: E402
+from nav_msgs.msg import Odometry  # noqa: E402
 
 from testsupport import spec_reference as spec  # noqa: E402
 from testsupport.odometry_case import OdometryNodeCase  # noqa: E402
-from testsupport.ros_harness import Roslaunch  # noqa: E402
+from testsupport.ros_harness import Inbox, Roslaunch, WheelFeeder, yaw_of  # noqa: E402
 
 CALIBRATED = spec.Robot(r=0.0712, l=0.214, w=0.158, N=38.4, T=4.5)
 INITIAL_POSE = (1.5, -0.75, 2.5)
@@ -74,6 +75,28 @@ class LaunchArgumentsTest(OdometryNodeCase):
             self.assert_twist_and_rpm(e, cmd_vel, rpm)
         self.assert_distinguishable(state, expected, 'the file parameters from the nominal',
                                     robot=spec.NOMINAL)
+
+    def test_initial_pose_in_a_namespace(self):
+        """Launched under a namespace (ROS_NAMESPACE), the initial pose arguments still hold:
+        the launch file sets them beside the node, where the node looks first."""
+        pose = (-2.0, 0.5, -1.0)
+        launch = Roslaunch(['project1', 'project1.launch'] + [
+            '%s:=%r' % (name, value) for name, value in zip(
+                ('initial_x', 'initial_y', 'initial_theta'), pose)],
+            os.path.join(self.directory, 'namespaced_roslaunch.log'), namespace='/robot2')
+        try:
+            odom = Inbox('/robot2/odom', Odometry)
+            feeder = WheelFeeder('/robot2/wheel_states')
+            feeder.wait_connected()
+            odom.wait_connected()
+            feeder.send((0, 0, 0, 0), 10 / 512.0)
+            first = odom.wait_for_count(1)[0]
+        finally:
+            launch.stop()
+        got = (first.pose.pose.position.x, first.pose.pose.position.y,
+               yaw_of(first.pose.pose.orientation))
+        for value, want in zip(got, pose):
+            self.assertAlmostEqual(value, want, delta=1e-12, msg='first pose %r' % (got,))
 
     def test_bad_params_file_stops_the_launch_with_a_clear_message(self):
         params_file = write_params_file(self.directory, 'bad.yaml', {'wheel_radius': -0.07})

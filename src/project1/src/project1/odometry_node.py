@@ -101,7 +101,7 @@ class OdometryNode:
         self._tf_pub = rospy.Publisher('/tf', TFMessage, queue_size=PUBLISHER_QUEUE) \
             if self._publish_tf else None
         self._static_tf = None
-        self._last_tf_stamp = None
+        self._last_output_stamp = None
         self._prepare_messages()
 
         self._received = 0
@@ -230,7 +230,7 @@ class OdometryNode:
         twist = odom.twist.twist
         twist.linear.x, twist.linear.y, twist.angular.z = vx, vy, omega
         self._odom_pub.publish(odom)
-        if self._tf_pub is not None and stamp != self._last_tf_stamp:
+        if self._tf_pub is not None and stamp != self._last_output_stamp:
             transform = self._transform
             transform.header.stamp = stamp
             translation = transform.transform.translation
@@ -238,7 +238,7 @@ class OdometryNode:
             rotation = transform.transform.rotation
             rotation.z, rotation.w = qz, qw
             self._tf_pub.publish(self._tf_msg)
-            self._last_tf_stamp = stamp
+        self._last_output_stamp = stamp
         self._twist_msg.header.stamp = stamp
         self._twist_msg.twist = twist
         self._twist_pub.publish(self._twist_msg)
@@ -273,10 +273,13 @@ class OdometryNode:
             return SetPoseResponse('refused: %s; the pose is unchanged' % error)
         with self._lock:
             self._odometry.reset(pose)
-            last = self._odometry.last_stamp
+            # An instant after the last output, so that TF (which ignores a second transform
+            # at a stamp it has) carries the new pose too; in rospy.Time, as float seconds
+            # cannot hold nanoseconds at today's epoch.
             stamp = rospy.Time.now()
-            if last is not None and stamp.to_sec() < last:
-                stamp = rospy.Time.from_sec(last)
+            last = self._last_output_stamp
+            if last is not None and stamp <= last:
+                stamp = last + rospy.Duration(0, 1)
             self._publish(stamp, pose.x, pose.y, pose.theta, 0.0, 0.0, 0.0)
         rospy.loginfo('set_pose: pose reset to (%.4f, %.4f, %.4f)', pose.x, pose.y, pose.theta)
         return SetPoseResponse(SET_POSE_RESPONSE)

@@ -23,9 +23,9 @@ from tf2_msgs.msg import TFMessage  # noqa: E402
 
 from testsupport import spec_reference as spec  # noqa: E402
 from testsupport.odometry_case import SET_POSE_TEXT, TOLERANCE, OdometryNodeCase, \
-    angle_difference  # noqa: E402
-from testsupport.ros_harness import NODE, TIMEOUT, Inbox, transforms_stamp, wait_until, \
-    yaw_of  # noqa: E402
+    angle_difference, consistent_tick_deltas  # noqa: E402
+from testsupport.ros_harness import NODE, TIMEOUT, Inbox, WheelFeeder, transforms_stamp, \
+    wait_until, yaw_of  # noqa: E402
 
 
 class NodeInterfaceTest(OdometryNodeCase):
@@ -96,16 +96,37 @@ class NodeInterfaceTest(OdometryNodeCase):
 
     def test_set_pose(self):
         self.drive(5)
+        # The last input off the 1/512 s grid by a few ns, such that the stamp in float
+        # seconds (spaced 238 ns here) falls short of it; the step right after set_pose goes
+        # back onto the grid.
+        off_grid = self.step_whose_stamp_float_seconds_fall_short()
+        self.drive(script=[(consistent_tick_deltas(self.rng), off_grid)])
         last_input = self.feeder.stamp
         odom, cmd_vel, rpm = self.set_pose_and_wait(1.25, -2.5, 3.0)
-        # Published at once, before any new wheel message.
+        back_on_grid = (consistent_tick_deltas(self.rng), 20 / 512.0 - off_grid)
+        expected, outputs, _ = self.drive(script=[back_on_grid] + self.random_script(4))
+        # Published at once, before any new wheel message, on odom and TF, at an instant
+        # after the last input.
         self.assert_odometry({'pose': (1.25, -2.5, 3.0), 'twist': (0.0, 0.0, 0.0)}, odom)
-        self.assertGreaterEqual(odom.header.stamp, last_input)
+        self.assertGreater(odom.header.stamp, last_input)
         self.assertEqual((rpm.rpm_fl, rpm.rpm_fr, rpm.rpm_rl, rpm.rpm_rr), (0.0,) * 4)
+        tf_message, = self.tf_messages.wait_for_stamps([odom.header.stamp], timeout=10.0)
+        transform, = tf_message.transforms
+        t, q = transform.transform.translation, transform.transform.rotation
+        self.assertEqual((t.x, t.y), (1.25, -2.5))
+        self.assertLess(angle_difference(yaw_of(q), 3.0), TOLERANCE)
         # The next integration continues from it (the tick baseline is kept).
-        expected, outputs, _ = self.drive(5)
         for e, (odom, _, _) in zip(expected, outputs):
             self.assert_odometry(e, odom)
+
+    def step_whose_stamp_float_seconds_fall_short(self):
+        grid = WheelFeeder.GRID_NSECS
+        for offset in range(1, grid):
+            nsecs = self.feeder.stamp.to_nsec() + 10 * grid + offset
+            stamp = rospy.Time(nsecs=nsecs)
+            if rospy.Time.from_sec(stamp.to_sec()) < stamp:
+                return (10 * grid + offset) / 1e9
+        raise AssertionError('no stamp near %s falls short in float seconds' % self.feeder.stamp)
 
     def test_set_pose_refuses_non_finite(self):
         self.drive(3)

@@ -13,7 +13,6 @@ from typing import Optional
 
 import numpy as np
 import genpy
-import rosbag
 from geometry_msgs.msg import PoseStamped
 from sensor_msgs.msg import JointState
 
@@ -27,6 +26,9 @@ WHEEL_TYPE = 'sensor_msgs/JointState'
 POSE_TYPE = 'geometry_msgs/PoseStamped'
 WHEEL_FRAME = 'base_link'
 WORLD_FRAME = 'world'
+
+# rosbag is imported where it is used: it costs a tenth of a second at start-up, which
+# tools that only need this module's names and errors (odometry_from_bag) do not pay.
 
 NO_POSITION = 'position is empty'
 NON_FINITE_POSE = 'ground truth: a pose is NaN or infinite'
@@ -134,7 +136,9 @@ class _PoseCollector:
                           self.frame_id or '')
 
 
-def _open(path):
+def open_bag(path):
+    """rosbag.Bag opened for reading; CourseBagError saying in one line why it cannot be."""
+    import rosbag
     try:
         return rosbag.Bag(str(path), 'r')
     except rosbag.ROSBagUnindexedException:
@@ -146,16 +150,18 @@ def _open(path):
         raise CourseBagError('cannot open bag %s: %s' % (path, error.strerror or error))
 
 
-def _check_topic(path, topics, topic, expected_type, required):
-    info = topics.get(topic)
-    if info is None:
+def check_topic(path, types, topic, expected_type, required):
+    """Whether ``topic`` is in ``types`` (topic -> message type name) with the expected type;
+    CourseBagError when it has another type, or is absent and ``required``."""
+    msg_type = types.get(topic)
+    if msg_type is None:
         if required:
             raise CourseBagError('%s: no %s topic (the bag has: %s)'
-                                 % (path, topic, ', '.join(sorted(topics)) or 'no topics'))
+                                 % (path, topic, ', '.join(sorted(types)) or 'no topics'))
         return False
-    if info.msg_type != expected_type:
+    if msg_type != expected_type:
         raise CourseBagError('%s: topic %s has type %s, expected %s'
-                             % (path, topic, info.msg_type, expected_type))
+                             % (path, topic, msg_type, expected_type))
     return True
 
 
@@ -167,12 +173,14 @@ def read_course_bag(path, wheel_topic=WHEEL_TOPIC, pose_topic=POSE_TOPIC,
     optional callable(done, total) (e.g. progress.ProgressLine) called every few hundred
     messages.
     """
+    import rosbag
     wheels = _WheelCollector(wheel_names)
     poses = _PoseCollector()
-    with _open(path) as bag:
+    with open_bag(path) as bag:
         topics = bag.get_type_and_topic_info().topics
-        _check_topic(path, topics, wheel_topic, WHEEL_TYPE, required=True)
-        has_pose = _check_topic(path, topics, pose_topic, POSE_TYPE, required=False)
+        types = {name: info.msg_type for name, info in topics.items()}
+        check_topic(path, types, wheel_topic, WHEEL_TYPE, required=True)
+        has_pose = check_topic(path, types, pose_topic, POSE_TYPE, required=False)
         wanted = [wheel_topic] + ([pose_topic] if has_pose else [])
         total = sum(topics[topic].message_count for topic in wanted)
         done = 0
@@ -237,6 +245,7 @@ def _pose_messages(recording):
 
 def write_course_bag(path, recording, progress=None):
     """Writes a simulator.Recording as a course bag, messages in record-time order."""
+    import rosbag
     wheel = list(_wheel_messages(recording))
     pose = list(_pose_messages(recording))
     messages = sorted(wheel + pose, key=lambda item: item[0])

@@ -1,0 +1,271 @@
+"""``odometry_from_bag``: the live node's outputs computed over a bag, without a master.
+
+The same ``WheelOdometry`` and the same message building (project1.odometry_messages) as
+fw_omnidirectional_robot_node, driven by the bag instead of a subscriber. The wheel
+messages are taken in bag-time order (the order rosbag play publishes them in), and each
+gives, like the live node: /odom, /tf (odom -> base_link, not repeated for a repeated
+stamp) and /cmd_vel stamped with the JointState's header stamp, and /wheels_rpm computed
+from that cmd_vel (the node listens to its own cmd_vel). Header seq numbers count from 1
+per topic, as a rospy publisher numbers them. Each output is recorded at its stamp (bag
+time = header stamp); the input messages are copied unchanged (bytes, bag times,
+connection headers), except input messages on the output topics, which the new outputs
+replace. The output bag is written sorted by bag time, like a recording.
+
+Bags are read and written whole with project1.rawbag (rosbag's per-message API would cost
+more than everything else together; docs/benchmarks.md has the figures).
+"""
+
+import argparse
+import io
+import os
+import sys
+from dataclasses import dataclass, field
+
+from geometry_msgs.msg import TwistStamped
+from nav_msgs.msg import Odometry
+from sensor_msgs.msg import JointState
+from tf2_msgs.msg import TFMessage
+
+from project1.msg import WheelSpeed
+
+from .bag_io import WHEEL_TOPIC, WHEEL_TYPE, CourseBagError, check_topic
+from .frames import GroundTruthExtrinsics
+from .integration import IntegrationMethod
+from .kinematics import MecanumKinematics, RobotGeometry
+from .odometry import Event, Pose2D, Skip, VelocitySource, WheelOdometry
+from .odometry_messages import OdometryMessages, WheelSpeedMessage
+from .params_file import load_params_file
+from .progress import ProgressLine
+from .rawbag import Connection, RawMessage, read_bag, write_bag
+
+NODE_NAME = '/fw_omnidirectional_robot_node'
+ODOM_TOPIC = '/odom'
+CMD_VEL_TOPIC = '/cmd_vel'
+WHEELS_RPM_TOPIC = '/wheels_rpm'
+TF_TOPIC = '/tf'
+OUTPUT_TYPES = {ODOM_TOPIC: Odometry, TF_TOPIC: TFMessage, CMD_VEL_TOPIC: TwistStamped,
+                WHEELS_RPM_TOPIC: WheelSpeed}
+PROGRESS_EVERY = 1000  # wheel messages between progress calls
+
+
+@dataclass
+class OfflineSummary:
+    """What one run read and wrote."""
+
+    wheel_messages: int = 0
+    copied: int = 0                                # input messages copied unchanged
+    replaced: int = 0                              # input messages on output topics, left out
+    written: dict = field(default_factory=dict)    # output topic -> messages written
+    skipped: dict = field(default_factory=dict)    # Skip -> count
+    events: dict = field(default_factory=dict)     # Event (re-anchoring, not FIRST) -> count
+    final_pose: tuple = None                       # (x, y, theta) of the last update
+
+
+def output_connection(topic, msg_type):
+    """The connection a recording of the node's topic would have."""
+    return Connection(topic, {
+        b'topic': topic.encode(), b'type': msg_type._type.encode(),
+        b'md5sum': msg_type._md5sum.encode(), b'message_definition': msg_type._full_text.encode(),
+        b'callerid': NODE_NAME.encode(), b'latching': b'0'})
+
+
+class BagOutputs:
+    """The live node's publishing as serialised messages: the same messages, seq and stamps."""
+
+    def __init__(self, kinematics, publish_tf=True):
+        self.messages = OdometryMessages()
+        self.wheel_speed = WheelSpeedMessage(kinematics)
+        self.publish_tf = publish_tf
+        self.connections = {topic: output_connection(topic, msg_type)
+                            for topic, msg_type in OUTPUT_TYPES.items()
+                            if publish_tf or topic != TF_TOPIC}
+        self.written = {topic: 0 for topic in self.connections}
+        self.records = []  # RawMessages in publication order
+        self._buffer = io.BytesIO()
+        self._last_tf_stamp = None
+
+    def _write(self, topic, msg, stamp):
+        count = self.written[topic] + 1
+        self.written[topic] = count
+        if hasattr(msg, 'header'):  # what rospy's publisher does to a top-level header
+            msg.header.seq = count
+        buffer = self._buffer
+        buffer.seek(0)
+        buffer.truncate()
+        msg.serialize(buffer)
+        self.records.append(RawMessage(self.connections[topic], stamp.secs, stamp.nsecs,
+                                       buffer.getvalue()))
+
+    def update(self, stamp, x, y, theta, vx, vy, omega):
+        messages = self.messages
+        messages.fill(stamp, x, y, theta, vx, vy, omega)
+        self._write(ODOM_TOPIC, messages.odom, stamp)
+        if self.publish_tf and stamp != self._last_tf_stamp:
+            messages.fill_tf()
+            self._write(TF_TOPIC, messages.tf, stamp)
+            self._last_tf_stamp = stamp
+        self._write(CMD_VEL_TOPIC, messages.twist, stamp)
+        self._write(WHEELS_RPM_TOPIC, self.wheel_speed.fill(stamp, vx, vy, omega), stamp)
+
+
+def odometry_from_bag(in_path, out_path, odometry, wheel_topic=WHEEL_TOPIC, publish_tf=True,
+                      progress=None, write_progress=None):
+    """Runs ``odometry`` (a WheelOdometry) over IN.bag and writes OUT.bag; an OfflineSummary.
+
+    CourseBagError for an input that cannot be read or has no usable wheel message, or an
+    output that cannot be written.
+    """
+    if os.path.abspath(in_path) == os.path.abspath(out_path):
+        raise CourseBagError('%s: the output would overwrite the input' % out_path)
+    connections, inputs = read_bag(in_path)
+    check_topic(in_path, {c.topic: c.datatype for c in connections}, wheel_topic, WHEEL_TYPE,
+                required=True)
+    summary = OfflineSummary()
+    outputs = BagOutputs(odometry.kinematics, publish_tf)
+    kept = _run(in_path, inputs, odometry, outputs, wheel_topic, summary, progress)
+    if summary.final_pose is None:
+        reasons = '; '.join('%d: %s' % (n, why.value) for why, n in summary.skipped.items())
+        raise CourseBagError('%s: no usable %s message%s' % (
+            in_path, wheel_topic, ' (skipped %s)' % reasons if reasons else ''))
+    messages = kept + outputs.records
+    messages.sort(key=_bag_time)  # stable: at equal times inputs first, outputs in order
+    try:
+        write_bag(out_path, messages, progress=write_progress)
+    except OSError as error:
+        _remove(out_path)
+        raise CourseBagError('cannot write bag %s: %s' % (out_path, error.strerror or error))
+    summary.written = dict(outputs.written)
+    return summary
+
+
+def _bag_time(message):
+    return message.secs, message.nsecs
+
+
+def _run(in_path, inputs, odometry, outputs, wheel_topic, summary, progress):
+    """Feeds the wheel messages to ``odometry``; the input messages to copy."""
+    replaced = set(OUTPUT_TYPES)
+    kept = []
+    update = odometry.update
+    total = sum(1 for message in inputs if message.connection.topic == wheel_topic)
+    if progress:
+        progress(0, total)
+    for message in inputs:
+        topic = message.connection.topic
+        if topic in replaced:
+            summary.replaced += 1
+            continue
+        kept.append(message)
+        if topic != wheel_topic:
+            continue
+        msg = JointState()
+        try:
+            msg.deserialize(bytes(message.data))
+        except Exception as error:  # genpy raises struct.error, DeserializationError, ...
+            raise CourseBagError('%s: a %s message cannot be decoded (%s)'
+                                 % (in_path, wheel_topic, error))
+        summary.wheel_messages += 1
+        if progress and summary.wheel_messages % PROGRESS_EVERY == 0:
+            progress(summary.wheel_messages, total)
+        stamp = msg.header.stamp
+        result = update(stamp.to_sec(), msg.name, msg.position, msg.velocity)
+        if result.__class__ is Skip:
+            summary.skipped[result] = summary.skipped.get(result, 0) + 1
+            continue
+        if result.event is not None and result.event is not Event.FIRST:
+            summary.events[result.event] = summary.events.get(result.event, 0) + 1
+        outputs.update(stamp, result.x, result.y, result.theta, result.vx, result.vy,
+                       result.omega)
+        summary.final_pose = (result.x, result.y, result.theta)
+    if progress:
+        progress(total, total)
+    summary.copied = len(kept)
+    return kept
+
+
+def _remove(path):
+    try:
+        os.remove(path)
+    except OSError:
+        pass
+
+
+def odometry_for(params_path=None, method=IntegrationMethod.EULER,
+                 velocity_source=VelocitySource.TICKS, initial_pose=Pose2D()):
+    """(WheelOdometry, GroundTruthExtrinsics) from a params file (nominal without one)."""
+    if params_path:
+        geometry, extrinsics = load_params_file(params_path)
+    else:
+        geometry, extrinsics = RobotGeometry(), GroundTruthExtrinsics()
+    odometry = WheelOdometry(MecanumKinematics(geometry), method=method,
+                             velocity_source=velocity_source, initial_pose=initial_pose)
+    return odometry, extrinsics
+
+
+def add_odometry_arguments(parser):
+    """--method, --params, --velocity-source, --initial-pose: how odometry is computed."""
+    parser.add_argument('--method', default='euler', type=str.lower,
+                        choices=[m.name.lower() for m in IntegrationMethod],
+                        help='integration method (default: euler, like the node)')
+    parser.add_argument('--params', metavar='params.yaml',
+                        help='robot parameters (the calibration output; default: nominal)')
+    parser.add_argument('--velocity-source', default='ticks',
+                        choices=[s.value for s in VelocitySource],
+                        help='wheel speeds from encoder ticks (default) or the rad/min field')
+    parser.add_argument('--initial-pose', nargs=3, type=float, metavar=('X', 'Y', 'THETA'),
+                        default=(0.0, 0.0, 0.0), help='initial pose (default: 0 0 0)')
+
+
+def odometry_from_arguments(args):
+    """(WheelOdometry, GroundTruthExtrinsics) from add_odometry_arguments' options."""
+    return odometry_for(args.params, IntegrationMethod.parse(args.method),
+                        args.velocity_source, Pose2D(*args.initial_pose))
+
+
+def _parser():
+    parser = argparse.ArgumentParser(
+        prog='odometry_from_bag',
+        description="The odometry node's outputs (/odom, /tf, /cmd_vel, /wheels_rpm, stamped "
+                    "like the node stamps them) computed over a bag without a ROS master, "
+                    "written with the input topics to OUT.bag.")
+    parser.add_argument('input', metavar='IN.bag', help='a bag with /wheel_states')
+    parser.add_argument('--output', '-o', metavar='OUT.bag', required=True,
+                        help='bag to write')
+    add_odometry_arguments(parser)
+    parser.add_argument('--wheel-topic', default=WHEEL_TOPIC,
+                        help='the JointState topic (default: %s)' % WHEEL_TOPIC)
+    parser.add_argument('--no-tf', action='store_true', help='do not write /tf')
+    return parser
+
+
+def main(argv=None):
+    parser = _parser()
+    args = parser.parse_args(argv)
+    try:
+        odometry, _ = odometry_from_arguments(args)
+        summary = odometry_from_bag(args.input, args.output, odometry, args.wheel_topic,
+                                    publish_tf=not args.no_tf,
+                                    progress=ProgressLine('odometry %s' % args.input),
+                                    write_progress=ProgressLine('writing %s' % args.output))
+    except (ValueError, OSError) as error:  # CourseBagError, ParamsFileError are ValueErrors
+        parser.exit(2, 'odometry_from_bag: error: %s\n' % error)
+    except KeyboardInterrupt:
+        _remove(args.output)
+        parser.exit(130, 'odometry_from_bag: interrupted, %s removed\n' % args.output)
+    _print_summary(args, odometry, summary)
+
+
+def _print_summary(args, odometry, summary, stream=sys.stdout):
+    x, y, theta = summary.final_pose
+    stream.write('wrote %s: %d wheel messages -> %s; %d input messages copied; '
+                 '%s integration; final pose x=%.6f y=%.6f theta=%.6f\n'
+                 % (args.output, summary.wheel_messages,
+                    ', '.join('%d %s' % (n, topic) for topic, n in summary.written.items()),
+                    summary.copied, odometry.method.name, x, y, theta))
+    if summary.replaced:
+        stream.write('  %d input messages on output topics (%s) were replaced\n'
+                     % (summary.replaced, ', '.join(OUTPUT_TYPES)))
+    for reason, count in summary.skipped.items():
+        stream.write('  skipped %d wheel messages: %s\n' % (count, reason.value))
+    for event, count in summary.events.items():
+        stream.write('  %d times: %s\n' % (count, event.value))

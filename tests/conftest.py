@@ -2,8 +2,7 @@
 
 import pytest
 
-# BAGS_DIR and REPO_ROOT stay importable from here, as they were before testsupport existed.
-from testsupport.course_bags import BAGS_DIR, REPO_ROOT, CourseBagMissing, course_bag_path  # noqa: F401
+from testsupport.course_bags import CourseBagMissing, course_bag_path
 
 
 def course_bag(name):

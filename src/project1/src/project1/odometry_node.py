@@ -27,12 +27,11 @@ from .frames import GroundTruthExtrinsics, compose, inverse, quaternion_from_yaw
 from .integration import IntegrationMethod
 from .kinematics import WHEELS, MecanumKinematics
 from .odometry import Event, Pose2D, Skip, VelocitySource, WheelOdometry
+from .odometry_messages import DEFAULT_POSE_COVARIANCE, DEFAULT_TWIST_COVARIANCE, \
+    OdometryMessages, WheelSpeedMessage, covariance_matrix
 from .params_file import ParamsFileError, parse_params
 
 SET_POSE_RESPONSE = 'a new pose has been set'
-# Planar odometry: x, y and yaw are estimated; z, roll and pitch are not (large variance).
-DEFAULT_POSE_COVARIANCE = [1e-3, 1e-3, 1e6, 1e6, 1e6, 1e-2]
-DEFAULT_TWIST_COVARIANCE = [1e-3, 1e-3, 1e6, 1e6, 1e6, 1e-2]
 # Messages per subscriber connection: a bag played at 200x makes a backlog of thousands,
 # and dropping any of them is what this node must not do (a full queue is a few tens of MB).
 PUBLISHER_QUEUE = 100000
@@ -43,17 +42,10 @@ class ConfigError(ValueError):
 
 
 def _covariance(name, default):
-    values = rospy.get_param(name, default)
     try:
-        values = [float(v) for v in values]
-    except (TypeError, ValueError):
-        raise ConfigError('%s must be a list of six numbers' % name)
-    if len(values) != 6 or not all(math.isfinite(v) and v > 0.0 for v in values):
-        raise ConfigError('%s must be six finite positive variances, got %r' % (name, values))
-    matrix = [0.0] * 36
-    for i, value in enumerate(values):
-        matrix[7 * i] = value
-    return matrix
+        return covariance_matrix(rospy.get_param(name, default), name)
+    except ValueError as error:
+        raise ConfigError(str(error))
 
 
 def _float_param(name, default):
@@ -185,19 +177,9 @@ class OdometryNode:
 
     def _prepare_messages(self):
         """Output messages are built once and refilled: rospy serialises on publish."""
-        self._odom_msg = Odometry()
-        self._odom_msg.header.frame_id = self._odom_frame
-        self._odom_msg.child_frame_id = self._base_frame
-        self._odom_msg.pose.covariance = self._pose_covariance
-        self._odom_msg.twist.covariance = self._twist_covariance
-        self._twist_msg = TwistStamped()
-        self._twist_msg.header.frame_id = self._base_frame
-        self._transform = TransformStamped()
-        self._transform.header.frame_id = self._odom_frame
-        self._transform.child_frame_id = self._base_frame
-        self._tf_msg = TFMessage([self._transform])
-        self._rpm_msg = WheelSpeed()
-        self._rpm_msg.header.frame_id = self._base_frame
+        self._messages = OdometryMessages(self._odom_frame, self._base_frame,
+                                          self._pose_covariance, self._twist_covariance)
+        self._wheel_speed = WheelSpeedMessage(self._kinematics, self._base_frame)
 
     # --- callbacks ------------------------------------------------------------------------
 
@@ -220,28 +202,14 @@ class OdometryNode:
 
     def _publish(self, stamp, x, y, theta, vx, vy, omega):
         """odom, TF and cmd_vel for one pose; called with the lock held, so outputs keep order."""
-        qx, qy, qz, qw = quaternion_from_yaw(theta)
-        odom = self._odom_msg
-        odom.header.stamp = stamp
-        position = odom.pose.pose.position
-        position.x, position.y = x, y
-        orientation = odom.pose.pose.orientation
-        orientation.z, orientation.w = qz, qw
-        twist = odom.twist.twist
-        twist.linear.x, twist.linear.y, twist.angular.z = vx, vy, omega
-        self._odom_pub.publish(odom)
+        messages = self._messages
+        messages.fill(stamp, x, y, theta, vx, vy, omega)
+        self._odom_pub.publish(messages.odom)
         if self._tf_pub is not None and stamp != self._last_output_stamp:
-            transform = self._transform
-            transform.header.stamp = stamp
-            translation = transform.transform.translation
-            translation.x, translation.y = x, y
-            rotation = transform.transform.rotation
-            rotation.z, rotation.w = qz, qw
-            self._tf_pub.publish(self._tf_msg)
+            messages.fill_tf()
+            self._tf_pub.publish(messages.tf)
         self._last_output_stamp = stamp
-        self._twist_msg.header.stamp = stamp
-        self._twist_msg.twist = twist
-        self._twist_pub.publish(self._twist_msg)
+        self._twist_pub.publish(messages.twist)
         self._published += 1
 
     def _on_cmd_vel(self, msg):
@@ -252,18 +220,10 @@ class OdometryNode:
                 self._cmd_vel_rejected += 1
             self._warnings.warn('cmd_vel', 'cmd_vel ignored: a velocity is NaN or infinite')
             return
-        kin = self._kinematics
-        u_fl, u_fr, u_rl, u_rr = kin.wheels_from_twist(vx, vy, omega)
         # Each cmd_vel publisher has its own callback thread; the lock keeps the shared
         # message whole.
         with self._rpm_lock:
-            out = self._rpm_msg
-            out.header.stamp = msg.header.stamp
-            out.rpm_fl = kin.rpm_from_wheel_speed(u_fl)
-            out.rpm_fr = kin.rpm_from_wheel_speed(u_fr)
-            out.rpm_rl = kin.rpm_from_wheel_speed(u_rl)
-            out.rpm_rr = kin.rpm_from_wheel_speed(u_rr)
-            self._rpm_pub.publish(out)
+            self._rpm_pub.publish(self._wheel_speed.fill(msg.header.stamp, vx, vy, omega))
 
     def _on_set_pose(self, request):
         try:

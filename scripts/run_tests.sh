@@ -48,7 +48,9 @@ if [ "$what" = all ] || [ "$what" = ros ]; then
 fi
 
 echo "test suites: $passed_suites ran clean, $failed_suites had failures"
-# One closing line over every test case (pytest's and rostest's XML results).
+# One closing line over every test case (pytest's and rostest's XML results); nullglob:
+# after `run_tests.sh ros` there are no unit results, and a literal *.xml is no file.
+shopt -s nullglob
 /usr/bin/python3 scripts/test_summary.py "$top"/build/test_results/unit/*.xml \
   "$top"/build/test_results/ros/project1/*.xml 2>/dev/null
 exit "$failed"

@@ -13,7 +13,7 @@ DEBIAN_PACKAGES=(
   python3-message-filters
   ros-std-msgs ros-std-srvs ros-geometry-msgs ros-nav-msgs ros-sensor-msgs ros-diagnostic-msgs
   libstd-msgs-dev libgeometry-msgs-dev libnav-msgs-dev libsensor-msgs-dev
-  python3-std-msgs python3-geometry-msgs python3-nav-msgs python3-sensor-msgs python3-diagnostic-msgs
+  python3-std-msgs python3-std-srvs python3-geometry-msgs python3-nav-msgs python3-sensor-msgs python3-diagnostic-msgs
   python3-numpy python3-scipy python3-matplotlib python3-yaml python3-pytest python3-hypothesis
 )
 NOETIC_PACKAGES=(

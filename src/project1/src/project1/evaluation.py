@@ -212,6 +212,7 @@ class Evaluation:
     distance: float             # m travelled by the marker
     excluded: dict              # ground-truth samples left out, by reason
     anchor_samples: int         # samples averaged for the alignment
+    truth_yaw: np.ndarray = None  # measured marker yaw at the samples (unwrapped)
 
     @property
     def samples(self):
@@ -272,7 +273,7 @@ def evaluate(trajectory, ground_truth, extrinsics=None):
         position_error=error, heading_error=eyaw, truth_x=match.x, truth_y=match.y,
         path_x=np.asarray(path_x), path_y=np.asarray(path_y),
         distance=travelled_distance(match.stamps, match.x, match.y), excluded=match.excluded,
-        anchor_samples=match.anchor_samples)
+        anchor_samples=match.anchor_samples, truth_yaw=match.yaw)
 
 
 def evaluate_wheels(stamps, ticks, ground_truth, geometry, extrinsics=None,
@@ -281,3 +282,80 @@ def evaluate_wheels(stamps, ticks, ground_truth, geometry, extrinsics=None,
     return evaluate(odometry_trajectory(stamps, ticks, geometry, method), ground_truth,
                     extrinsics)
 
+
+# --- relative errors and TUM export (odometry_from_bag's evaluate command) -----------------
+
+def marker_poses(evaluation):
+    """((x, y, yaw) measured, (x, y, yaw) predicted) marker poses at the samples."""
+    truth = (evaluation.truth_x, evaluation.truth_y, evaluation.truth_yaw)
+    predicted = (evaluation.truth_x + evaluation.error_x, evaluation.truth_y + evaluation.error_y,
+                 evaluation.truth_yaw + evaluation.heading_error)
+    return truth, predicted
+
+
+@dataclass
+class RelativeError:
+    """Errors of the odometry's motion between sample pairs ``delta`` seconds or metres
+    apart (the relative pose error of Sturm et al. 2012, in the plane)."""
+
+    delta: float
+    unit: str                 # 's' or 'm'
+    translation: np.ndarray   # m, per pair
+    rotation: np.ndarray      # rad, per pair (absolute, wrapped)
+
+    @property
+    def pairs(self):
+        return len(self.translation)
+
+    @property
+    def rmse(self):
+        return float(np.sqrt(np.mean(self.translation ** 2))) if self.pairs else 0.0
+
+    @property
+    def mean(self):
+        return float(np.mean(self.translation)) if self.pairs else 0.0
+
+    @property
+    def rotation_rmse(self):
+        return float(np.sqrt(np.mean(self.rotation ** 2))) if self.pairs else 0.0
+
+
+def relative_error(evaluation, delta, unit='s'):
+    """RelativeError over pairs (i, j): j the first sample at least ``delta`` seconds
+    (unit 's') or metres of measured path (unit 'm') after sample i, for every i that has one.
+    The error of a pair is (Q_i^-1 Q_j)^-1 (P_i^-1 P_j), Q measured and P predicted poses."""
+    if unit == 's':
+        along = evaluation.times
+    elif unit == 'm':
+        along = np.concatenate(([0.0], np.cumsum(np.hypot(np.diff(evaluation.truth_x),
+                                                          np.diff(evaluation.truth_y)))))
+    else:
+        raise ValueError("unit must be 's' or 'm', got %r" % (unit,))
+    if not delta > 0.0:
+        raise ValueError('delta must be positive, got %r' % (delta,))
+    j = np.searchsorted(along, along + delta, side='left')
+    i = np.flatnonzero(j < len(along))
+    j = j[i]
+    truth, predicted = marker_poses(evaluation)
+
+    def motion(pose):
+        start = tuple(value[i] for value in pose)
+        end = tuple(value[j] for value in pose)
+        return compose(inverse(start), end)
+
+    ex, ey, et = compose(inverse(motion(truth)), motion(predicted))
+    return RelativeError(float(delta), unit, np.hypot(ex, ey), np.abs(wrap_angle(et)))
+
+
+def tum_lines(stamps, x, y, yaw):
+    """Lines 'timestamp tx ty tz qx qy qz qw' of planar poses (z = 0, roll = pitch = 0)."""
+    half = 0.5 * np.asarray(yaw, dtype=float)
+    return ['%.9f %.9f %.9f 0 0 0 %.12f %.12f' % row
+            for row in zip(stamps, x, y, np.sin(half), np.cos(half))]
+
+
+def write_tum(path, stamps, x, y, yaw):
+    """Writes planar poses as a TUM trajectory file (evo, the TUM RGB-D benchmark tools)."""
+    with open(path, 'w') as stream:
+        stream.write('# timestamp tx ty tz qx qy qz qw\n')
+        stream.write('\n'.join(tum_lines(stamps, x, y, yaw)) + '\n')

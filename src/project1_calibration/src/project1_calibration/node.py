@@ -1,0 +1,169 @@
+"""ROS node ``calibration_node``: running N, r and l+w from wheel_states and robot/pose.
+
+A thin layer over running.RunningCalibration: message_filters' ApproximateTimeSynchronizer
+pairs each JointState with a PoseStamped by header stamp; the estimates are logged every
+``~print_period`` seconds (wall clock) with their step counts, and written in the params-file
+format at shutdown and on the ``~save`` service (std_srvs/Trigger).
+"""
+
+import math
+import os
+import threading
+import time
+
+import message_filters
+import rospy
+from geometry_msgs.msg import PoseStamped
+from sensor_msgs.msg import JointState
+from std_srvs.srv import Trigger, TriggerResponse
+
+from project1.frames import yaw_from_quaternion
+from project1.kinematics import WHEELS
+from project1.params_file import GEOMETRY_KEYS, ParamsFileError, parse_params, \
+    write_params_file
+
+from .running import MIN_STEPS, Rejection, RunningCalibration
+
+DEFAULT_OUTPUT = 'project1_calibration.yaml'
+# Rejections worth a word in the periodic log (SHORT and FIRST are normal operation).
+REPORTED = (Rejection.HELD_POSE, Rejection.DROPOUT, Rejection.MALFORMED,
+            Rejection.NON_FINITE_POSE, Rejection.OLD_STAMP)
+
+
+class ConfigError(ValueError):
+    pass
+
+
+def _number(name, default):
+    value = rospy.get_param(name, default)
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise ConfigError('%s must be a finite number, got %r' % (name, value))
+    return float(value)
+
+
+def describe(estimates, nominal):
+    """The one-line summary the node logs (and the save service answers)."""
+    parts = []
+    if estimates.cpr_steps:
+        parts.append('N = %.3f (%d steps)' % (estimates.encoder_cpr, estimates.cpr_steps))
+    else:
+        parts.append('N: not yet (%d steps with turning wheels needed)' % MIN_STEPS)
+    if estimates.radius_steps:
+        parts.append('r = %.5f m (%d steps, r/N = %.7f)' % (
+            estimates.wheel_radius, estimates.radius_steps, estimates.radius_over_cpr))
+    else:
+        parts.append('r: not yet (%d moving steps needed)' % MIN_STEPS)
+    if estimates.size_steps:
+        geometry = estimates.geometry(nominal)
+        parts.append('l+w = %.4f m (%d steps): l = %.4f m, w = %.4f m' % (
+            estimates.half_size_sum, estimates.size_steps, geometry.wheel_position_x,
+            geometry.wheel_position_y))
+    else:
+        parts.append('l+w: not yet (%d turning steps needed)' % MIN_STEPS)
+    rejected = ', '.join('%d %s' % (estimates.rejected[reason], reason.value)
+                         for reason in REPORTED if estimates.rejected[reason])
+    parts.append('%d steps%s' % (estimates.steps, '; rejected: ' + rejected if rejected else ''))
+    return ' | '.join(parts)
+
+
+class CalibrationNode:
+    def __init__(self):
+        self._lock = threading.Lock()
+        private = rospy.get_param('~', {})
+        params = {key: private[key] for key in GEOMETRY_KEYS + ('ground_truth',)
+                  if key in private}
+        try:
+            self._nominal, self._extrinsics = parse_params(params, source='parameters')
+            wheel_names = rospy.get_param('~wheel_names', list(WHEELS))
+            if not isinstance(wheel_names, list) or not all(isinstance(n, str)
+                                                            for n in wheel_names):
+                raise ConfigError('~wheel_names must be a list of four joint names')
+            self._calibration = RunningCalibration(
+                self._nominal, self._extrinsics, wheel_names=wheel_names,
+                min_interval=_number('~min_interval', 0.1),
+                max_interval=_number('~max_interval', 0.5),
+                min_speed=_number('~min_speed', 0.03),
+                min_turn_rate=_number('~min_turn_rate', 0.1),
+                min_rpm=_number('~min_rpm', 100.0))
+            slop = _number('~slop', 0.01)
+            queue_size = int(_number('~queue_size', 100))
+            self._print_period = _number('~print_period', 2.0)
+        except (ParamsFileError, ValueError) as error:
+            raise ConfigError(str(error))
+        self._output = os.path.abspath(os.path.expanduser(
+            str(rospy.get_param('~output', DEFAULT_OUTPUT))))
+        self._pairs = 0
+        wheels = message_filters.Subscriber('wheel_states', JointState, queue_size=None)
+        poses = message_filters.Subscriber('robot/pose', PoseStamped, queue_size=None)
+        self._sync = message_filters.ApproximateTimeSynchronizer([wheels, poses], queue_size,
+                                                                 slop)
+        self._sync.registerCallback(self._on_pair)
+        self._service = rospy.Service('~save', Trigger, self._on_save)
+        rospy.on_shutdown(self._on_shutdown)
+        threading.Thread(target=self._print_loop, daemon=True).start()
+        rospy.loginfo('calibration ready: pairing %s and %s (slop %.3f s); nominal r=%.4f '
+                      'l=%.4f w=%.4f N=%.2f T=%.2f; estimates go to %s',
+                      wheels.getTopic(), poses.getTopic(), slop, self._nominal.wheel_radius,
+                      self._nominal.wheel_position_x, self._nominal.wheel_position_y,
+                      self._nominal.encoder_cpr, self._nominal.gear_ratio, self._output)
+
+    def _on_pair(self, wheel_msg, pose_msg):
+        p, q = pose_msg.pose.position, pose_msg.pose.orientation
+        yaw = float(yaw_from_quaternion(q.x, q.y, q.z, q.w))
+        with self._lock:
+            self._pairs += 1
+            self._calibration.update(wheel_msg.header.stamp.to_sec(), wheel_msg.name,
+                                     wheel_msg.position, wheel_msg.velocity,
+                                     pose_msg.header.stamp.to_sec(), p.x, p.y, yaw)
+
+    def _summary(self):
+        with self._lock:
+            return self._calibration.estimates(), self._pairs
+
+    def _print_loop(self):
+        printed = 0
+        while not rospy.is_shutdown():
+            time.sleep(self._print_period)
+            estimates, pairs = self._summary()
+            if pairs != printed:
+                printed = pairs
+                rospy.loginfo('calibration after %d pairs: %s', pairs,
+                              describe(estimates, self._nominal))
+
+    def save(self):
+        """Writes the estimates (nominal values where there are none yet); the summary."""
+        estimates, pairs = self._summary()
+        geometry = estimates.geometry(self._nominal)
+        summary = describe(estimates, self._nominal)
+        write_params_file(self._output, geometry, self._extrinsics, comment=(
+            'running estimates of calibration_node after %d synchronised pairs\n%s\n'
+            'parameters without an estimate keep their nominal value' % (pairs, summary)))
+        return summary
+
+    def _on_save(self, _request):
+        try:
+            summary = self.save()
+        except OSError as error:
+            message = 'cannot write %s: %s' % (self._output, error.strerror or error)
+            rospy.logerr(message)
+            return TriggerResponse(False, message)
+        rospy.loginfo('calibration saved to %s: %s', self._output, summary)
+        return TriggerResponse(True, 'saved to %s: %s' % (self._output, summary))
+
+    def _on_shutdown(self):
+        try:
+            summary = self.save()
+            rospy.loginfo('calibration saved to %s at shutdown: %s', self._output, summary)
+        except OSError as error:
+            rospy.logerr('cannot write %s at shutdown: %s', self._output,
+                         error.strerror or error)
+
+
+def main():
+    rospy.init_node('calibration_node')
+    try:
+        CalibrationNode()
+    except ConfigError as error:
+        rospy.logfatal('calibration_node: invalid parameter: %s', error)
+        raise SystemExit(2)
+    rospy.spin()

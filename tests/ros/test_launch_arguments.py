@@ -6,9 +6,7 @@ file with a bad value stops the launch with a message naming the parameter.
 Run by tests/ros/launch_arguments.test (which starts only this test node)."""
 
 import os
-import shutil
 import sys
-import tempfile
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), '..'))
 
@@ -19,7 +17,8 @@ from nav_msgs.msg import Odometry  # noqa: E402
 
 from testsupport import spec_reference as spec  # noqa: E402
 from testsupport.odometry_case import OdometryNodeCase  # noqa: E402
-from testsupport.ros_harness import Inbox, Roslaunch, WheelFeeder, yaw_of  # noqa: E402
+from testsupport.ros_harness import Inbox, LaunchingTestCase, Roslaunch, WheelFeeder, \
+    yaw_of  # noqa: E402
 
 CALIBRATED = spec.Robot(r=0.0712, l=0.214, w=0.158, N=38.4, T=4.5)
 INITIAL_POSE = (1.5, -0.75, 2.5)
@@ -32,32 +31,20 @@ def write_params_file(directory, name, values):
     return path
 
 
-class LaunchArgumentsTest(OdometryNodeCase):
+class LaunchArgumentsTest(LaunchingTestCase, OdometryNodeCase):
     ROBOT = CALIBRATED
     INITIAL_POSE = INITIAL_POSE
 
     @classmethod
     def setUpClass(cls):
-        cls.directory = tempfile.mkdtemp(prefix='project1_launch_test_')
-        params_file = write_params_file(cls.directory, 'calibrated.yaml', {
+        params_file = write_params_file(cls.scratch(), 'calibrated.yaml', {
             'wheel_radius': CALIBRATED.r, 'wheel_position_x': CALIBRATED.l,
             'wheel_position_y': CALIBRATED.w, 'encoder_cpr': CALIBRATED.N,
             'gear_ratio': CALIBRATED.T})
         x, y, theta = INITIAL_POSE
-        cls.launch = Roslaunch(['project1', 'project1.launch', 'params_file:=' + params_file,
-                                'initial_x:=%r' % x, 'initial_y:=%r' % y,
-                                'initial_theta:=%r' % theta],
-                               os.path.join(cls.directory, 'roslaunch.log'))
-        try:
-            cls.connect()
-        except BaseException:
-            cls.tearDownClass()
-            raise
-
-    @classmethod
-    def tearDownClass(cls):
-        cls.launch.stop()
-        shutil.rmtree(cls.directory)
+        cls.launch(['project1', 'project1.launch', 'params_file:=' + params_file,
+                    'initial_x:=%r' % x, 'initial_y:=%r' % y, 'initial_theta:=%r' % theta],
+                   cls.connect)
 
     def test_initial_pose(self):
         self.assertEqual([rospy.get_param(name) for name in

@@ -7,11 +7,8 @@ Run by tests/ros/simulated_bag.test (which sets /use_sim_time)."""
 
 import math
 import os
-import shutil
 import subprocess
 import sys
-import tempfile
-import unittest
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), '..'))
 
@@ -24,7 +21,7 @@ from geometry_msgs.msg import PoseStamped  # noqa: E402
 from nav_msgs.msg import Odometry  # noqa: E402
 
 from testsupport import spec_reference as spec  # noqa: E402
-from testsupport.ros_harness import TIMEOUT, Inbox, Roslaunch, yaw_of  # noqa: E402
+from testsupport.ros_harness import TIMEOUT, Inbox, LaunchingTestCase, yaw_of  # noqa: E402
 
 # True parameters off the nominal ones by about what the course's calibration finds.
 TRUE_ROBOT = spec.Robot(r=0.0724, N=40.0)
@@ -63,12 +60,11 @@ def tracking_errors(stamps, x, y, theta, truth):
     return np.hypot(mean[0], mean[1]), np.abs(mean[2])
 
 
-class SimulatedBagTest(unittest.TestCase):
+class SimulatedBagTest(LaunchingTestCase):
 
     @classmethod
     def setUpClass(cls):
-        cls.directory = tempfile.mkdtemp(prefix='project1_simulated_bag_test_')
-        cls.bag = os.path.join(cls.directory, 'simulated.bag')
+        cls.bag = os.path.join(cls.scratch(), 'simulated.bag')
         true_params = os.path.join(cls.directory, 'simulated.true.yaml')
         subprocess.run(['rosrun', 'project1', 'simulate_bag', cls.bag] + SIMULATION,
                        check=True, timeout=TIMEOUT, stdout=subprocess.DEVNULL)
@@ -77,23 +73,16 @@ class SimulatedBagTest(unittest.TestCase):
         cls.wheel_stamps, cls.ticks, cls.truth = read_bag(cls.bag)
         cls.odom = Inbox('odom', Odometry)
         cls.ground_truth = Inbox('robot/pose', PoseStamped)
-        cls.launch = Roslaunch(['project1', 'project1.launch', 'params_file:=' + true_params],
-                               os.path.join(cls.directory, 'roslaunch.log'))
-        try:
-            cls.odom.wait_connected()
-            # Waits for the node (and this test) to subscribe before it starts the clock.
-            subprocess.run(['rosbag', 'play', '--clock', '--quiet', '--wait-for-subscribers',
-                            '--rate', str(PLAY_RATE), cls.bag],
-                           check=True, timeout=TIMEOUT + 24 / PLAY_RATE)
-            cls.odom.wait_for_count(len(cls.wheel_stamps))
-        except BaseException:
-            cls.tearDownClass()
-            raise
+        cls.launch(['project1', 'project1.launch', 'params_file:=' + true_params], cls.play)
 
     @classmethod
-    def tearDownClass(cls):
-        cls.launch.stop()
-        shutil.rmtree(cls.directory)
+    def play(cls):
+        cls.odom.wait_connected()
+        # Waits for the node (and this test) to subscribe before it starts the clock.
+        subprocess.run(['rosbag', 'play', '--clock', '--quiet', '--wait-for-subscribers',
+                        '--rate', str(PLAY_RATE), cls.bag],
+                       check=True, timeout=TIMEOUT + 24 / PLAY_RATE)
+        cls.odom.wait_for_count(len(cls.wheel_stamps))
 
     def test_true_parameters_as_simulated(self):
         self.assertEqual(self.true_params['wheel_radius'], TRUE_ROBOT.r)

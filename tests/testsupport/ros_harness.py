@@ -7,8 +7,10 @@ generous because the machine is shared.
 
 import math
 import os
+import shutil
 import signal
 import subprocess
+import tempfile
 import threading
 import time
 import unittest
@@ -196,6 +198,34 @@ class Roslaunch:
                 self.process.kill()
                 self.process.wait()
         self._log.close()
+
+
+class LaunchingTestCase(unittest.TestCase):
+    """A test class that runs roslaunch itself: ``scratch`` makes the class's temporary
+    directory (for params files, bags, logs), ``launch`` starts roslaunch and waits for
+    ``ready``; tearDownClass (also when ``ready`` fails) stops it and removes the directory."""
+
+    launched = None
+
+    @classmethod
+    def scratch(cls):
+        cls.directory = tempfile.mkdtemp(prefix='project1_%s_' % cls.__name__)
+        return cls.directory
+
+    @classmethod
+    def launch(cls, arguments, ready):
+        cls.launched = Roslaunch(arguments, os.path.join(cls.directory, 'roslaunch.log'))
+        try:
+            ready()
+        except BaseException:
+            cls.tearDownClass()
+            raise
+
+    @classmethod
+    def tearDownClass(cls):
+        if cls.launched is not None:
+            cls.launched.stop()
+        shutil.rmtree(cls.directory)
 
 
 def course_bag_or_skip(test, name):

@@ -113,7 +113,9 @@ class _WheelCollector:
                            np.asarray(self.velocity, dtype=float).reshape(-1, 4))
 
 
-class _PoseCollector:
+class PoseCollector:
+    """PoseStamped messages in, a PoseSeries out (NaN poses left out and counted)."""
+
     def __init__(self):
         self.rows = []  # stamp, x, y, z, qx, qy, qz, qw
         self.frame_id = None
@@ -175,7 +177,7 @@ def read_course_bag(path, wheel_topic=WHEEL_TOPIC, pose_topic=POSE_TOPIC,
     """
     import rosbag
     wheels = _WheelCollector(wheel_names)
-    poses = _PoseCollector()
+    poses = PoseCollector()
     with open_bag(path) as bag:
         topics = bag.get_type_and_topic_info().topics
         types = {name: info.msg_type for name, info in topics.items()}

@@ -122,11 +122,13 @@ def odometry_from_bag(in_path, out_path, odometry, wheel_topic=WHEEL_TOPIC, publ
                 required=True)
     summary = OfflineSummary()
     outputs = BagOutputs(odometry.kinematics, publish_tf)
-    kept = _run(in_path, inputs, odometry, outputs, wheel_topic, summary, progress)
-    if summary.final_pose is None:
-        reasons = '; '.join('%d: %s' % (n, why.value) for why, n in summary.skipped.items())
-        raise CourseBagError('%s: no usable %s message%s' % (
-            in_path, wheel_topic, ' (skipped %s)' % reasons if reasons else ''))
+    for stamp, result in wheel_updates(in_path, inputs, odometry, wheel_topic, summary,
+                                       progress):
+        outputs.update(stamp, result.x, result.y, result.theta, result.vx, result.vy,
+                       result.omega)
+    kept = [message for message in inputs if message.connection.topic not in OUTPUT_TYPES]
+    summary.copied = len(kept)
+    summary.replaced = len(inputs) - len(kept)
     messages = kept + outputs.records
     messages.sort(key=_bag_time)  # stable: at equal times inputs first, outputs in order
     try:
@@ -142,21 +144,15 @@ def _bag_time(message):
     return message.secs, message.nsecs
 
 
-def _run(in_path, inputs, odometry, outputs, wheel_topic, summary, progress):
-    """Feeds the wheel messages to ``odometry``; the input messages to copy."""
-    replaced = set(OUTPUT_TYPES)
-    kept = []
+def wheel_updates(in_path, inputs, odometry, wheel_topic, summary, progress=None):
+    """(stamp, OdometryUpdate) of each wheel message among ``inputs`` (RawMessages in bag
+    order) that ``odometry`` used; skips and re-anchoring events are counted in ``summary``."""
     update = odometry.update
     total = sum(1 for message in inputs if message.connection.topic == wheel_topic)
     if progress:
         progress(0, total)
     for message in inputs:
-        topic = message.connection.topic
-        if topic in replaced:
-            summary.replaced += 1
-            continue
-        kept.append(message)
-        if topic != wheel_topic:
+        if message.connection.topic != wheel_topic:
             continue
         msg = JointState()
         try:
@@ -174,13 +170,14 @@ def _run(in_path, inputs, odometry, outputs, wheel_topic, summary, progress):
             continue
         if result.event is not None and result.event is not Event.FIRST:
             summary.events[result.event] = summary.events.get(result.event, 0) + 1
-        outputs.update(stamp, result.x, result.y, result.theta, result.vx, result.vy,
-                       result.omega)
         summary.final_pose = (result.x, result.y, result.theta)
+        yield stamp, result
     if progress:
         progress(total, total)
-    summary.copied = len(kept)
-    return kept
+    if summary.final_pose is None:
+        reasons = '; '.join('%d: %s' % (n, why.value) for why, n in summary.skipped.items())
+        raise CourseBagError('%s: no usable %s message%s' % (
+            in_path, wheel_topic, ' (skipped %s)' % reasons if reasons else ''))
 
 
 def _remove(path):

@@ -148,6 +148,8 @@ def open_bag(path):
                              % (path, path))
     except (rosbag.ROSBagException, rosbag.ROSBagFormatException) as error:
         raise CourseBagError('%s: not a readable bag (%s)' % (path, error))
+    except UnicodeDecodeError:  # rosbag decodes the first line as its version text
+        raise CourseBagError('%s: not a readable bag (no rosbag version line)' % path)
     except OSError as error:
         raise CourseBagError('cannot open bag %s: %s' % (path, error.strerror or error))
 

@@ -191,7 +191,7 @@ def odometry_for(params_path=None, method=IntegrationMethod.EULER,
                  velocity_source=VelocitySource.TICKS, initial_pose=Pose2D()):
     """(WheelOdometry, GroundTruthExtrinsics) from a params file (nominal without one)."""
     if params_path:
-        geometry, extrinsics = load_params_file(params_path)
+        geometry, extrinsics = load_params_file(params_path, complete=True)
     else:
         geometry, extrinsics = RobotGeometry(), GroundTruthExtrinsics()
     odometry = WheelOdometry(MecanumKinematics(geometry), method=method,

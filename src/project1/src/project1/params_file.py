@@ -2,7 +2,9 @@
 
 Keys: wheel_radius, wheel_position_x, wheel_position_y, encoder_cpr, gear_ratio, and under
 ``ground_truth:`` marker_x, marker_y, yaw_offset, time_offset. Missing keys take the nominal
-value; an unknown, non-numeric or non-positive value is an error that names the key.
+value (``complete=True``: every geometry key, and every ground_truth key if the section is
+there, must be given); an unknown, non-numeric or non-positive value is an error that names
+the key.
 """
 
 import yaml
@@ -18,7 +20,14 @@ class ParamsFileError(ValueError):
     pass
 
 
-def parse_params(data, source='parameters'):
+def _missing_keys(data, ground_truth):
+    missing = [key for key in GEOMETRY_KEYS if key not in data]
+    if ground_truth:
+        missing += ['ground_truth/' + key for key in GROUND_TRUTH_KEYS if key not in ground_truth]
+    return missing
+
+
+def parse_params(data, source='parameters', complete=False):
     """(RobotGeometry, GroundTruthExtrinsics) from a mapping in the params file layout."""
     if data is None:
         data = {}
@@ -34,6 +43,9 @@ def parse_params(data, source='parameters'):
     if unknown:
         raise ParamsFileError('%s: unknown key(s) ground_truth/%s'
                               % (source, ', ground_truth/'.join(map(str, unknown))))
+    missing = _missing_keys(data, ground_truth) if complete else []
+    if missing:
+        raise ParamsFileError('%s: missing key(s) %s' % (source, ', '.join(missing)))
     try:
         return (RobotGeometry.from_mapping(data),
                 GroundTruthExtrinsics.from_mapping(ground_truth))
@@ -41,7 +53,8 @@ def parse_params(data, source='parameters'):
         raise ParamsFileError('%s: %s' % (source, error))
 
 
-def load_params_file(path):
+def load_params_file(path, complete=False):
+    """(RobotGeometry, GroundTruthExtrinsics) of a params file; ParamsFileError in one line."""
     try:
         with open(path) as stream:
             data = yaml.safe_load(stream)
@@ -49,7 +62,7 @@ def load_params_file(path):
         raise ParamsFileError('cannot read params file %s: %s' % (path, error.strerror))
     except yaml.YAMLError as error:
         raise ParamsFileError('params file %s is not valid YAML: %s' % (path, error))
-    return parse_params(data, source=path)
+    return parse_params(data, source=path, complete=complete)
 
 
 def params_document(geometry, extrinsics=None):

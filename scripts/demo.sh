@@ -50,4 +50,4 @@ sleep 2  # let the last outputs reach the recorder
 kill -INT "$recorder"
 wait "$recorder" || true
 
-rosrun project1 demo_report "$bag" "$recorded" --plot "$out"
+rosrun project1 demo_report "$bag" "$recorded" --plot "$out" ${DEMO_PARAMS:+--params "$DEMO_PARAMS"}

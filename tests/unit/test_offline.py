@@ -1,0 +1,327 @@
+"""odometry_from_bag (project1.offline) and its bag I/O (project1.rawbag).
+
+The outputs are checked against independent computations: SPEC section 2's final poses on
+the course bags, the vectorised integration of project1.evaluation (another code path),
+the SPEC inverse kinematics written out here; the bag files against rosbag's own reader
+and `rosbag reindex`. Bad input gives one line on stderr and exit status 2.
+"""
+
+import math
+import os
+import re
+import shutil
+import subprocess
+import sys
+
+import genpy
+import numpy as np
+import pytest
+import rosbag
+from geometry_msgs.msg import PoseStamped
+from sensor_msgs.msg import JointState
+from std_msgs.msg import String
+
+from conftest import course_bag
+from testsupport.course_bags import REPO_ROOT
+from project1 import offline, rawbag
+from project1.bag_io import CourseBagError, write_course_bag
+from project1.evaluation import odometry_trajectory
+from project1.frames import GroundTruthExtrinsics
+from project1.integration import IntegrationMethod
+from project1.kinematics import WHEELS, MecanumKinematics, RobotGeometry
+from project1.odometry import WheelOdometry
+from project1.params_file import write_params_file
+from project1.simulator import SimulationConfig, simulate
+
+T0 = 1649348542.0
+TRUE_GEOMETRY = RobotGeometry(wheel_radius=0.0745, wheel_position_x=0.21,
+                              wheel_position_y=0.16, encoder_cpr=38.2)
+# SPEC section 2: final poses with the nominal parameters, from (0, 0, 0).
+SPEC_FINAL_POSES = {
+    ('bag1', 'euler'): (-0.002273724, 0.086357377, 0.011351735),
+    ('bag1', 'rk'): (-0.002332132, 0.086394690, 0.011351735),
+    ('bag2', 'euler'): (0.639877189, 1.672805951, -0.131963919),
+    ('bag2', 'rk'): (0.639789122, 1.672837061, -0.131963919),
+}
+
+
+@pytest.fixture(scope='module')
+def recording():
+    return simulate(SimulationConfig(geometry=TRUE_GEOMETRY, trajectory='freestyle',
+                                     duration=12.0, seed=3))
+
+
+@pytest.fixture(scope='module')
+def sim_bag(recording, tmp_path_factory):
+    path = tmp_path_factory.mktemp('sim') / 'sim.bag'
+    write_course_bag(path, recording)
+    return str(path)
+
+
+def rosbag_messages(path, topics=None):
+    """(topic, bytes, time, connection header) of a bag through rosbag's reader, time order."""
+    with rosbag.Bag(str(path)) as bag:
+        return [(topic, bytes(raw[1]), t, dict(header)) for topic, raw, t, header in
+                bag.read_messages(topics=topics, raw=True, return_connection_header=True)]
+
+
+def messages_by_topic(path, topics):
+    with rosbag.Bag(str(path)) as bag:
+        result = {topic: [] for topic in topics}
+        for topic, msg, t in bag.read_messages(topics=topics):
+            result[topic].append((msg, t))
+        return result
+
+
+def run_offline(sim_bag, tmp_path, method=IntegrationMethod.EULER, name='out.bag'):
+    out = str(tmp_path / name)
+    odometry = WheelOdometry(MecanumKinematics(TRUE_GEOMETRY), method=method)
+    summary = offline.odometry_from_bag(sim_bag, out, odometry)
+    return out, summary
+
+
+# --- rawbag ---------------------------------------------------------------------------------
+
+def write_mixed_bag(path, compression='none', chunk_threshold=2000):
+    """Two topics over several chunks, each in time order, but written one topic after the
+    other (so the file order is not the time order)."""
+    times = [T0 + 0.01 * k for k in range(60)]
+    with rosbag.Bag(str(path), 'w', compression=compression,
+                    chunk_threshold=chunk_threshold) as bag:
+        for k in range(0, 60, 3):
+            msg = JointState()
+            msg.header.stamp = genpy.Time.from_sec(times[k])
+            msg.name, msg.position = list(WHEELS), [float(k)] * 4
+            bag.write('/wheel_states', msg, genpy.Time.from_sec(times[k]))
+        for k in range(60):
+            if k % 3:
+                bag.write('/chatter', String('message %d' % k), genpy.Time.from_sec(times[k]))
+
+
+@pytest.mark.parametrize('compression', ['none', 'bz2'])
+def test_read_bag_equals_rosbags_reader(tmp_path, compression):
+    path = tmp_path / 'mixed.bag'
+    write_mixed_bag(path, compression)
+    connections, messages = rawbag.read_bag(str(path))
+    expected = rosbag_messages(path)
+    assert [(m.connection.topic, bytes(m.data), genpy.Time(m.secs, m.nsecs)) for m in messages] \
+        == [(topic, data, t) for topic, data, t, _ in expected]
+    headers = {topic: header for topic, _, _, header in expected}
+    for connection in connections:
+        assert connection.header == {key.encode(): value for key, value in
+                                     headers[connection.topic].items()}
+
+
+def test_written_bag_reads_back_and_reindexes_to_the_same_bytes(tmp_path):
+    source = tmp_path / 'mixed.bag'
+    write_mixed_bag(source)
+    _, messages = rawbag.read_bag(str(source))
+    out = tmp_path / 'copy.bag'
+    rawbag.write_bag(str(out), messages, chunk_threshold=1500)
+    assert rosbag_messages(out) == rosbag_messages(source)
+    with rosbag.Bag(str(out)) as bag:
+        assert bag.get_message_count() == 60 and len(bag._chunks) > 3
+    # rosbag reindex rebuilds every index and chunk-info record from the chunks' contents.
+    reindexed = tmp_path / 'reindexed.bag'
+    shutil.copy(out, reindexed)
+    subprocess.run(['rosbag', 'reindex', '-q', str(reindexed)], check=True,
+                   stdout=subprocess.DEVNULL)
+    assert reindexed.read_bytes() == out.read_bytes()
+
+
+def test_unreadable_bags_are_course_bag_errors(tmp_path):
+    garbage = tmp_path / 'garbage.bag'
+    garbage.write_bytes(bytes(range(256)) * 8)
+    truncated = tmp_path / 'truncated.bag'
+    write_mixed_bag(tmp_path / 'whole.bag')
+    truncated.write_bytes((tmp_path / 'whole.bag').read_bytes()[:3000])
+    for path, reason in ((garbage, 'not a readable bag'), (truncated, 'not indexed'),
+                         (tmp_path / 'absent.bag', 'No such file'),
+                         (tmp_path, 'Is a directory')):
+        with pytest.raises(CourseBagError, match=reason):
+            rawbag.read_bag(str(path))
+
+
+# --- odometry_from_bag ------------------------------------------------------------------------
+
+def test_outputs_one_per_wheel_message_stamped_and_numbered_like_the_node(sim_bag, tmp_path,
+                                                                          recording):
+    out, summary = run_offline(sim_bag, tmp_path)
+    n = len(recording.wheel_stamps)
+    assert summary.wheel_messages == n and summary.skipped == {}
+    assert summary.written == {'/odom': n, '/tf': n, '/cmd_vel': n, '/wheels_rpm': n}
+    topics = ['/wheel_states', '/odom', '/tf', '/cmd_vel', '/wheels_rpm']
+    got = messages_by_topic(out, topics)
+    input_stamps = [msg.header.stamp for msg, _ in got['/wheel_states']]
+    for topic in topics[1:]:
+        entries = got[topic]
+        assert len(entries) == n
+        headers = [msg.transforms[0].header if topic == '/tf' else msg.header
+                   for msg, _ in entries]
+        assert [h.stamp for h in headers] == input_stamps
+        assert [t for _, t in entries] == input_stamps  # bag time = header stamp
+        expected_seq = [0] * n if topic == '/tf' else list(range(1, n + 1))
+        assert [h.seq for h in headers] == expected_seq
+    odom = got['/odom'][0][0]
+    assert (odom.header.frame_id, odom.child_frame_id) == ('odom', 'base_link')
+    transform = got['/tf'][0][0].transforms[0]
+    assert (transform.header.frame_id, transform.child_frame_id) == ('odom', 'base_link')
+    assert got['/cmd_vel'][0][0].header.frame_id == 'base_link'
+
+
+@pytest.mark.parametrize('method', list(IntegrationMethod))
+def test_poses_equal_an_independent_integration(sim_bag, tmp_path, recording, method):
+    out, _ = run_offline(sim_bag, tmp_path, method)
+    reference = odometry_trajectory(recording.wheel_stamps, recording.wheel_position,
+                                    TRUE_GEOMETRY, method)
+    got = messages_by_topic(out, ['/odom', '/tf', '/cmd_vel', '/wheels_rpm'])
+    odom = [msg for msg, _ in got['/odom']]
+    x = np.array([m.pose.pose.position.x for m in odom])
+    y = np.array([m.pose.pose.position.y for m in odom])
+    yaw = np.array([2 * math.atan2(m.pose.pose.orientation.z, m.pose.pose.orientation.w)
+                    for m in odom])
+    np.testing.assert_allclose(x, reference.x, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(y, reference.y, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(np.angle(np.exp(1j * (yaw - reference.theta))), 0, atol=1e-9)
+    for (tf, _), m in zip(got['/tf'], odom):
+        t = tf.transforms[0].transform
+        assert (t.translation.x, t.translation.y, t.rotation.z, t.rotation.w) == (
+            m.pose.pose.position.x, m.pose.pose.position.y, m.pose.pose.orientation.z,
+            m.pose.pose.orientation.w)
+    g = TRUE_GEOMETRY
+    lever = g.wheel_position_x + g.wheel_position_y
+    for (twist, _), (rpm, _), m in zip(got['/cmd_vel'], got['/wheels_rpm'], odom):
+        vx, vy, wz = twist.twist.linear.x, twist.twist.linear.y, twist.twist.angular.z
+        assert (vx, vy, wz) == (m.twist.twist.linear.x, m.twist.twist.linear.y,
+                                m.twist.twist.angular.z)
+        to_rpm = 60.0 * g.gear_ratio / g.wheel_radius  # SPEC section 2, physical labels
+        expected = ((vx - vy - lever * wz) * to_rpm, (vx + vy + lever * wz) * to_rpm,
+                    (vx + vy - lever * wz) * to_rpm, (vx - vy + lever * wz) * to_rpm)
+        np.testing.assert_allclose((rpm.rpm_fl, rpm.rpm_fr, rpm.rpm_rl, rpm.rpm_rr),
+                                   expected, rtol=1e-12, atol=1e-9)
+
+
+def test_input_topics_copied_unchanged_and_output_topics_replaced(sim_bag, tmp_path):
+    # An input that already has /odom (e.g. a previous output): its /odom is replaced.
+    first_out, _ = run_offline(sim_bag, tmp_path)
+    again, summary = run_offline(first_out, tmp_path, name='again.bag')
+    assert summary.replaced == 4 * summary.wheel_messages
+    assert rosbag_messages(again) == rosbag_messages(first_out)
+    inputs = ['/wheel_states', '/robot/pose']
+    assert rosbag_messages(first_out, inputs) == rosbag_messages(sim_bag, inputs)
+
+
+@pytest.mark.parametrize('bag, method', sorted(SPEC_FINAL_POSES))
+def test_course_bags_final_pose_is_specs(bag, method, tmp_path):
+    path = str(course_bag(bag))
+    out = str(tmp_path / 'out.bag')
+    odometry, _ = offline.odometry_for(None, IntegrationMethod.parse(method))
+    summary = offline.odometry_from_bag(path, out, odometry)
+    np.testing.assert_allclose(summary.final_pose, SPEC_FINAL_POSES[bag, method], atol=1e-9)
+    last, _ = messages_by_topic(out, ['/odom'])['/odom'][-1]
+    assert (last.pose.pose.position.x, last.pose.pose.position.y) == summary.final_pose[:2]
+
+
+def test_params_file_and_initial_pose_are_used(sim_bag, tmp_path, recording):
+    params = tmp_path / 'true.yaml'
+    write_params_file(params, TRUE_GEOMETRY, GroundTruthExtrinsics())
+    out = tmp_path / 'out.bag'
+    offline.main([sim_bag, '--output', str(out), '--params', str(params), '--method', 'rk',
+                  '--initial-pose', '1', '2', '0.5'])
+    first, _ = messages_by_topic(out, ['/odom'])['/odom'][0]
+    assert (first.pose.pose.position.x, first.pose.pose.position.y) == (1.0, 2.0)
+    reference = odometry_trajectory(recording.wheel_stamps, recording.wheel_position,
+                                    TRUE_GEOMETRY, IntegrationMethod.RK)
+    last, _ = messages_by_topic(out, ['/odom'])['/odom'][-1]
+    # the reference starts at (0, 0, 0): move it onto the initial pose (1, 2, 0.5)
+    c, s = math.cos(0.5), math.sin(0.5)
+    expected = (1 + c * reference.x[-1] - s * reference.y[-1],
+                2 + s * reference.x[-1] + c * reference.y[-1])
+    np.testing.assert_allclose((last.pose.pose.position.x, last.pose.pose.position.y),
+                               expected, atol=1e-9)
+
+
+def test_progress_is_reported(sim_bag, tmp_path, recording):
+    calls = []
+    odometry, _ = offline.odometry_for()
+    offline.odometry_from_bag(sim_bag, str(tmp_path / 'out.bag'), odometry,
+                              progress=lambda done, total: calls.append((done, total)))
+    n = len(recording.wheel_stamps)
+    assert calls[0] == (0, n) and calls[-1] == (n, n)
+    assert [done for done, _ in calls] == sorted(done for done, _ in calls)
+
+
+# --- bad input ------------------------------------------------------------------------------
+
+def bad_inputs(tmp_path, sim_bag):
+    no_wheels = tmp_path / 'no_wheels.bag'
+    with rosbag.Bag(str(no_wheels), 'w') as bag:
+        msg = PoseStamped()
+        msg.header.stamp = genpy.Time.from_sec(T0)
+        bag.write('/robot/pose', msg, msg.header.stamp)
+    wrong_type = tmp_path / 'wrong_type.bag'
+    with rosbag.Bag(str(wrong_type), 'w') as bag:
+        bag.write('/wheel_states', String('x'), genpy.Time.from_sec(T0))
+    unusable = tmp_path / 'unusable.bag'
+    with rosbag.Bag(str(unusable), 'w') as bag:
+        msg = JointState()
+        msg.header.stamp = genpy.Time.from_sec(T0)
+        msg.name, msg.position = ['a', 'b', 'c', 'd'], [0.0] * 4
+        bag.write('/wheel_states', msg, msg.header.stamp)
+    garbage = tmp_path / 'garbage.bag'
+    garbage.write_bytes(os.urandom(3000))
+    missing_key = tmp_path / 'missing.yaml'
+    missing_key.write_text('wheel_radius: 0.07\nwheel_position_x: 0.2\nwheel_position_y: 0.169\n'
+                           'encoder_cpr: 42\n')
+    not_numeric = tmp_path / 'not_numeric.yaml'
+    not_numeric.write_text('wheel_radius: 0.07\nwheel_position_x: 0.2\nwheel_position_y: wide\n'
+                           'encoder_cpr: 42\ngear_ratio: 5\n')
+    return [
+        ([str(no_wheels)], 'no /wheel_states topic'),
+        ([str(wrong_type)], 'has type std_msgs/String, expected sensor_msgs/JointState'),
+        ([str(unusable)], r'no usable /wheel_states message \(skipped 1: a wheel joint is missing'),
+        ([str(garbage)], 'not a readable bag'),
+        ([str(tmp_path / 'absent.bag')], 'cannot open bag .*absent.bag: No such file'),
+        ([sim_bag, '--params', str(missing_key)], 'missing key\\(s\\) gear_ratio'),
+        ([sim_bag, '--params', str(not_numeric)], 'wheel_position_y must be a number'),
+        ([sim_bag, '--params', str(tmp_path / 'absent.yaml')], 'cannot read params file'),
+    ]
+
+
+def test_bad_input_one_line_error_and_exit_2(tmp_path, sim_bag, capsys):
+    for arguments, reason in bad_inputs(tmp_path, sim_bag):
+        out = tmp_path / 'out.bag'
+        with pytest.raises(SystemExit) as exit_info:
+            offline.main(arguments + ['--output', str(out)])
+        err = capsys.readouterr().err
+        assert exit_info.value.code == 2, arguments
+        # the error is the last line, the only one from the command itself (progress lines
+        # of the reading may come before it)
+        errors = [line for line in err.strip().splitlines()
+                  if line.startswith('odometry_from_bag')]
+        assert len(errors) == 1 and err.strip().endswith(errors[0]), err
+        assert errors[0].startswith('odometry_from_bag: error: '), err
+        assert re.search(reason, errors[0]), (reason, errors[0])
+        assert 'Traceback' not in err
+        assert not out.exists()
+
+
+def test_command_line_script_without_traceback(tmp_path, sim_bag):
+    script = REPO_ROOT / 'src' / 'project1' / 'nodes' / 'odometry_from_bag'
+    result = subprocess.run([sys.executable, str(script), str(tmp_path / 'absent.bag'),
+                             '--output', str(tmp_path / 'out.bag')],
+                            capture_output=True, text=True)
+    assert result.returncode == 2 and 'Traceback' not in result.stderr
+    assert result.stderr.strip().count('\n') == 0
+    result = subprocess.run([sys.executable, str(script), sim_bag,
+                             '--output', str(tmp_path / 'out.bag')],
+                            capture_output=True, text=True)
+    assert result.returncode == 0, result.stderr
+    assert 'wrote %s' % (tmp_path / 'out.bag') in result.stdout
+    assert 'odometry %s: ' % sim_bag in result.stderr  # the progress line
+
+
+def test_output_may_not_overwrite_input(sim_bag):
+    odometry, _ = offline.odometry_for()
+    with pytest.raises(CourseBagError, match='overwrite the input'):
+        offline.odometry_from_bag(sim_bag, sim_bag, odometry)

@@ -47,6 +47,20 @@ class CommandError(Exception):
     """A user error: printed as one line, exit status 2."""
 
 
+def _one_line(error):
+    return ' '.join(str(error).split())
+
+
+def _check_writable(path):
+    """CommandError now, rather than after the work, if ``path`` cannot be written."""
+    directory = os.path.dirname(os.path.abspath(path))
+    if not os.path.isdir(directory):
+        raise CommandError('cannot write %s: no directory %s' % (path, directory))
+    if not os.access(directory, os.W_OK) or (os.path.exists(path)
+                                             and not os.access(path, os.W_OK)):
+        raise CommandError('cannot write %s: permission denied' % path)
+
+
 def _nominal_value(geometry, extrinsics, key):
     if key == 'half_size_sum':
         return geometry.half_size_sum
@@ -194,6 +208,7 @@ def calibrate_main(argv=None):
     args = parser.parse_args(argv)
     began = time.monotonic()
     try:
+        _check_writable(args.output)
         nominal, nominal_extrinsics = _load_params(args.initial)
         courses = read_bags(args.bags, args.wheel_topic, args.pose_topic)
         read_seconds = time.monotonic() - began
@@ -203,9 +218,9 @@ def calibrate_main(argv=None):
         _write_output(args.output, result)
         plots = write_plots(args.plot, table) if args.plot else []
     except CommandError as error:
-        parser.exit(2, 'calibrate: error: %s\n' % error)
+        parser.exit(2, 'calibrate: error: %s\n' % _one_line(error))
     except CalibrationError as error:
-        parser.exit(1, 'calibrate: %s\n' % error)
+        parser.exit(1, 'calibrate: %s\n' % _one_line(error))
     total = time.monotonic() - began
     print('\n'.join(report))
     print()
@@ -290,7 +305,7 @@ def evaluate_main(argv=None):
         plots = write_plots(args.plot, {course.name: rows}) \
             if args.plot and IntegrationMethod.RK in methods else []
     except (CommandError, EvaluationError) as error:
-        parser.exit(2, 'evaluate: error: %s\n' % error)
+        parser.exit(2, 'evaluate: error: %s\n' % _one_line(error))
     lines = ['bag:', _course_line(course)]
     lines += ['  %s: %s' % (course.name, note) for note in course.notes]
     lines += ['', 'parameters (%s): r=%.6f l=%.5f w=%.5f N=%.4f T=%.3f; marker (%.4f, %.4f) m, '

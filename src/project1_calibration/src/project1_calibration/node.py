@@ -134,10 +134,10 @@ class CalibrationNode:
         """Writes the estimates (nominal values where there are none yet); the summary."""
         estimates, pairs = self._summary()
         geometry = estimates.geometry(self._nominal)
-        summary = describe(estimates, self._nominal)
+        summary = 'after %d synchronised pairs: %s' % (pairs, describe(estimates, self._nominal))
         write_params_file(self._output, geometry, self._extrinsics, comment=(
-            'running estimates of calibration_node after %d synchronised pairs\n%s\n'
-            'parameters without an estimate keep their nominal value' % (pairs, summary)))
+            'running estimates of calibration_node %s\n'
+            'parameters without an estimate keep their nominal value' % summary))
         return summary
 
     def _on_save(self, _request):
@@ -147,13 +147,13 @@ class CalibrationNode:
             message = 'cannot write %s: %s' % (self._output, error.strerror or error)
             rospy.logerr(message)
             return TriggerResponse(False, message)
-        rospy.loginfo('calibration saved to %s: %s', self._output, summary)
-        return TriggerResponse(True, 'saved to %s: %s' % (self._output, summary))
+        rospy.loginfo('calibration saved to %s %s', self._output, summary)
+        return TriggerResponse(True, 'saved to %s %s' % (self._output, summary))
 
     def _on_shutdown(self):
         try:
             summary = self.save()
-            rospy.loginfo('calibration saved to %s at shutdown: %s', self._output, summary)
+            rospy.loginfo('calibration saved to %s at shutdown %s', self._output, summary)
         except OSError as error:
             rospy.logerr('cannot write %s at shutdown: %s', self._output,
                          error.strerror or error)

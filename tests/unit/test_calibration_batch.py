@@ -1,0 +1,190 @@
+"""The batch calibrator on simulated recordings with known true parameters (issue 3, section
+3: r, l+w and N within 0.3 %, the marker offset within 5 mm, the yaw offset within 0.005 rad,
+the time offset within 5 ms), and on input that leaves parameters unidentifiable."""
+
+import math
+import re
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from project1.bag_io import CourseData, PoseSeries, WheelSeries
+from project1.frames import GroundTruthExtrinsics
+from project1.kinematics import RobotGeometry
+from project1.simulator import SimulationConfig, simulate
+from project1_calibration.batch import (CALIBRATED, NOMINAL, CalibrationError, calibrate,
+                                        comparison, estimate_encoder_cpr, prepare_course)
+
+TRUE_GEOMETRY = RobotGeometry(wheel_radius=0.0674, wheel_position_x=0.195,
+                              wheel_position_y=0.165, encoder_cpr=37.5)
+TRUE_EXTRINSICS = GroundTruthExtrinsics(marker_x=0.03, marker_y=-0.012, yaw_offset=-0.04,
+                                        time_offset=0.025)
+
+
+def course_data(recording, name='sim'):
+    """bag_io.CourseData of a simulated recording, as read_course_bag returns it."""
+    return CourseData(name, WheelSeries(recording.wheel_stamps, recording.wheel_position,
+                                        recording.wheel_velocity),
+                      PoseSeries(recording.gt_stamps, recording.gt_position[:, 0],
+                                 recording.gt_position[:, 1], recording.gt_position[:, 2],
+                                 recording.gt_yaw, 'world'), {})
+
+
+def simulated_course(trajectory, seed, noise=1.0, geometry=TRUE_GEOMETRY,
+                     extrinsics=TRUE_EXTRINSICS, duration=60.0):
+    """A prepared Course; ``noise`` scales the simulator's marker, yaw and rpm noise."""
+    base = SimulationConfig()
+    config = SimulationConfig(geometry=geometry, extrinsics=extrinsics, trajectory=trajectory,
+                              seed=seed, duration=duration,
+                              position_noise=noise * base.position_noise,
+                              yaw_noise=noise * base.yaw_noise, rpm_noise=noise * base.rpm_noise)
+    return prepare_course(course_data(simulate(config), '%s-%d' % (trajectory, seed)))
+
+
+def assert_recovered(result, geometry=TRUE_GEOMETRY, extrinsics=TRUE_EXTRINSICS):
+    got = result.estimates
+    assert not any(e.held for name, e in got.items() if name != 'gear_ratio'), \
+        {name: e.source for name, e in got.items() if e.held}
+    assert got['encoder_cpr'].value == pytest.approx(geometry.encoder_cpr, rel=0.003)
+    assert got['wheel_radius'].value == pytest.approx(geometry.wheel_radius, rel=0.003)
+    assert got['half_size_sum'].value == pytest.approx(geometry.half_size_sum, rel=0.003)
+    assert got['marker_x'].value == pytest.approx(extrinsics.marker_x, abs=0.005)
+    assert got['marker_y'].value == pytest.approx(extrinsics.marker_y, abs=0.005)
+    assert got['yaw_offset'].value == pytest.approx(extrinsics.yaw_offset, abs=0.005)
+    assert got['time_offset'].value == pytest.approx(extrinsics.time_offset, abs=0.005)
+    # l and w follow l+w by the nominal ratio
+    share = RobotGeometry().wheel_position_x / RobotGeometry().half_size_sum
+    assert result.geometry.wheel_position_x == pytest.approx(
+        share * got['half_size_sum'].value, rel=1e-12)
+    for name, estimate in got.items():
+        assert math.isfinite(estimate.sigma) and estimate.sigma >= 0.0, name
+
+
+@pytest.mark.parametrize('seed, noise', [(0, 1.0), (1, 2.0), (2, 1.0)])
+def test_course_like_pair_is_recovered(seed, noise):
+    """A line bag and a rotate bag, like bag1 and bag2, fitted jointly."""
+    result = calibrate([simulated_course('line', seed, noise),
+                        simulated_course('rotate', seed, noise)])
+    assert_recovered(result)
+    table = comparison(result)
+    for rows in table.values():
+        assert rows[CALIBRATED][min(rows[CALIBRATED])].rmse < 0.005
+        assert rows[NOMINAL][min(rows[NOMINAL])].rmse > 0.02
+
+
+def test_other_truth_and_free_motion_are_recovered():
+    geometry = RobotGeometry(wheel_radius=0.072, wheel_position_x=0.21, wheel_position_y=0.17,
+                             encoder_cpr=44.0)
+    extrinsics = GroundTruthExtrinsics(marker_x=-0.08, marker_y=0.05, yaw_offset=0.12,
+                                       time_offset=-0.06)
+    courses = [simulated_course('freestyle', 4, geometry=geometry, extrinsics=extrinsics,
+                                duration=100.0),
+               simulated_course('rotate', 4, geometry=geometry, extrinsics=extrinsics)]
+    assert_recovered(calibrate(courses), geometry, extrinsics)
+
+
+def test_encoder_cpr_from_the_rpm_field_despite_its_lag():
+    courses = [simulated_course(name, 5, noise=1.5) for name in ('line', 'rotate')]
+    estimate, reason = estimate_encoder_cpr(courses)
+    assert reason is None
+    assert estimate.value == pytest.approx(TRUE_GEOMETRY.encoder_cpr, rel=0.003)
+    lag = float(re.search(r'\((\d+) ms late\)', estimate.source).group(1))
+    assert lag == pytest.approx(1000 * SimulationConfig().rpm_lag, abs=5)
+
+
+def test_line_motion_holds_what_needs_rotation():
+    result = calibrate([simulated_course('line', 3)])
+    got = result.estimates
+    for name in ('half_size_sum', 'marker_x', 'marker_y'):
+        assert got[name].held and 'too little rotation' in got[name].source
+    assert result.geometry.half_size_sum == RobotGeometry().half_size_sum
+    assert result.extrinsics.marker_x == 0.0
+    # what translation determines is still estimated; the marker offset is not separable
+    # here, so the tolerance is the lever arm's share of the position error
+    assert got['wheel_radius'].value == pytest.approx(TRUE_GEOMETRY.wheel_radius, rel=0.005)
+    assert got['yaw_offset'].value == pytest.approx(TRUE_EXTRINSICS.yaw_offset, abs=0.005)
+    assert not got['time_offset'].held
+
+
+def test_without_ground_truth_only_n_is_estimated():
+    course = simulated_course('rotate', 6)
+    course.ground_truth = None
+    result = calibrate([course])
+    assert result.estimated == ['encoder_cpr']
+    assert result.estimates['encoder_cpr'].value == pytest.approx(37.5, rel=0.003)
+    assert 'no bag has usable ground truth' in result.estimates['wheel_radius'].source
+    assert result.geometry.wheel_radius == RobotGeometry().wheel_radius
+    assert comparison(result) == {}
+
+
+def test_without_rpm_field_n_is_held_and_r_stands_for_r_over_n():
+    course = simulated_course('rotate', 7)
+    course.rpm = np.full_like(course.rpm, np.nan)
+    result = calibrate([course])
+    cpr = result.estimates['encoder_cpr']
+    assert cpr.held and 'no velocity (rad/min) field' in cpr.source
+    radius = result.estimates['wheel_radius']
+    assert 'r/N' in radius.source
+    assert radius.value / RobotGeometry().encoder_cpr == pytest.approx(
+        TRUE_GEOMETRY.wheel_radius / TRUE_GEOMETRY.encoder_cpr, rel=0.003)
+
+
+def test_a_robot_at_rest_gives_a_clear_error():
+    recording = simulate(SimulationConfig(trajectory='line', seed=8, duration=10.0))
+    data = course_data(recording)
+    data.wheels.position[:] = data.wheels.position[0]
+    data.wheels.velocity[:] = 0.0
+    truth = data.ground_truth  # the marker at rest, with its 1 mm noise
+    rng = np.random.default_rng(8)
+    for field in ('x', 'y'):
+        values = getattr(truth, field)
+        setattr(truth, field, values[0] + rng.normal(0.0, 0.001, len(values)))
+    with pytest.raises(CalibrationError) as error:
+        calibrate([prepare_course(data)])
+    text = str(error.value)
+    assert text.startswith('nothing could be estimated')
+    assert 'too little wheel motion' in text and 'hardly moved' in text
+
+
+def test_non_monotonic_stamps_are_left_out_and_named():
+    data = course_data(simulate(SimulationConfig(geometry=TRUE_GEOMETRY,
+                                                 extrinsics=TRUE_EXTRINSICS,
+                                                 trajectory='rotate', seed=9)))
+    stamps = data.wheels.stamps
+    stamps[100], stamps[101] = stamps[101], stamps[100]  # two swapped messages
+    stamps[500] = stamps[499]                            # a repeated stamp
+    course = prepare_course(data)
+    assert any('2 wheel message(s) left out' in note and 'non-monotonic' in note
+               for note in course.notes), course.notes
+    assert np.all(np.diff(course.stamps) > 0)
+    result = calibrate([course])
+    assert result.estimates['half_size_sum'].value == pytest.approx(
+        TRUE_GEOMETRY.half_size_sum, rel=0.003)
+
+
+def test_held_ground_truth_poses_are_left_out():
+    recording = simulate(SimulationConfig(geometry=TRUE_GEOMETRY, extrinsics=TRUE_EXTRINSICS,
+                                          trajectory='rotate', seed=10))
+    data = course_data(recording)
+    truth = data.ground_truth
+    held = np.zeros(len(truth.stamps), bool)
+    for start in range(1000, len(held) - 200, 1500):  # OptiTrack repeating its last pose
+        held[start:start + 80] = True
+    source = np.maximum.accumulate(np.where(held, 0, np.arange(len(held))))
+    for field in ('x', 'y', 'z', 'yaw'):
+        setattr(truth, field, getattr(truth, field)[source])
+    course = prepare_course(data)
+    assert any('%d ground-truth sample(s) left out: held poses' % held.sum() in note
+               for note in course.notes), course.notes
+    assert_recovered(calibrate([course, simulated_course('line', 10)]))
+
+
+def test_hold_keeps_a_parameter_and_rejects_unknown_names():
+    nominal = replace(RobotGeometry(), encoder_cpr=37.5)
+    result = calibrate([simulated_course('rotate', 12)], nominal=nominal,
+                       hold=('encoder_cpr', 'time_offset'))
+    assert result.estimates['encoder_cpr'].held and result.geometry.encoder_cpr == 37.5
+    assert result.estimates['time_offset'].held and result.extrinsics.time_offset == 0.0
+    with pytest.raises(CalibrationError, match='cannot hold'):
+        calibrate([simulated_course('rotate', 12)], hold=('wheel_base',))

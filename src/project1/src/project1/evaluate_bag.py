@@ -3,10 +3,10 @@
     rosrun project1 evaluate OUT.bag                   # /odom of odometry_from_bag or a recording
     rosrun project1 evaluate IN.bag --params P.yaml    # odometry computed on the fly
 
-The odometry is the bag's /odom when it has one and no --params is given; otherwise it is
-computed from /wheel_states with WheelOdometry (the node's core, as odometry_from_bag runs
-it), with the params file's geometry. The errors are project1.evaluation's (the same as the
-calibration's): odom aligned to the world on the first ground-truth pose through the
+The odometry is the bag's /odom when it has one (and --recompute is not given); otherwise
+it is computed from /wheel_states with WheelOdometry (the node's core, as odometry_from_bag
+runs it) with the params file's geometry and --method. The errors are project1.evaluation's
+(the same as the calibration's): odom aligned to the world on the first ground-truth pose through the
 params file's ground-truth extrinsics, the OptiTrack marker pose predicted and compared at
 each ground-truth sample; relative errors over pairs of samples 1 s and 1 m apart.
 
@@ -85,14 +85,14 @@ def _computed_trajectory(path, messages, odometry, wheel_topic, progress=None):
     return Trajectory(rows[:, 0], rows[:, 1], rows[:, 2], rows[:, 3])
 
 
-def evaluate_bag(path, odometry=None, extrinsics=None, odom_topic=ODOM_TOPIC,
+def evaluate_bag(path, odometry=None, extrinsics=None, recompute=False, odom_topic=ODOM_TOPIC,
                  wheel_topic=WHEEL_TOPIC, pose_topic=POSE_TOPIC, progress=None):
-    """BagEvaluation of a bag: its ``odom_topic`` if ``odometry`` is None and the bag has it,
-    else ``odometry`` (a WheelOdometry; nominal if None) run over its wheel messages."""
+    """BagEvaluation of a bag: its ``odom_topic`` if it has one and not ``recompute``, else
+    ``odometry`` (a WheelOdometry; nominal if None) run over its wheel messages."""
     connections, messages = read_bag(path)
     types = {connection.topic: connection.datatype for connection in connections}
     check_topic(path, types, pose_topic, POSE_TYPE, required=True)
-    if odometry is None and check_topic(path, types, odom_topic, ODOM_TYPE, required=False):
+    if not recompute and check_topic(path, types, odom_topic, ODOM_TYPE, required=False):
         trajectory = _bag_trajectory(path, messages, odom_topic)
         source = '%s of the bag (%d poses)' % (odom_topic, len(trajectory.stamps))
     else:
@@ -191,6 +191,9 @@ def _parser():
                         help='an odometry_from_bag output or a recording with /odom, or a '
                              'course bag (then the odometry is computed)')
     add_odometry_arguments(parser)
+    parser.add_argument('--recompute', action='store_true',
+                        help='compute the odometry from the wheel topic even if the bag has '
+                             '/odom (it is computed anyway when the bag has none)')
     parser.add_argument('--output-dir', '-d', default='.', metavar='DIR',
                         help='where the PNGs and TUM files go (default: .)')
     parser.add_argument('--no-plots', action='store_true', help='write no PNGs')
@@ -203,13 +206,10 @@ def _parser():
 def main(argv=None):
     parser = _parser()
     args = parser.parse_args(argv)
-    # --params or another non-default odometry option means: compute the odometry.
-    recompute = bool(args.params) or args.method != 'euler' or \
-        args.velocity_source != 'ticks' or tuple(args.initial_pose) != (0.0, 0.0, 0.0)
     try:
         odometry, extrinsics = odometry_from_arguments(args)
-        result = evaluate_bag(args.bag, odometry if recompute else None, extrinsics,
-                              args.odom_topic, args.wheel_topic, args.pose_topic,
+        result = evaluate_bag(args.bag, odometry, extrinsics, args.recompute, args.odom_topic,
+                              args.wheel_topic, args.pose_topic,
                               progress=ProgressLine('odometry %s' % args.bag))
         os.makedirs(args.output_dir, exist_ok=True)
         paths = output_paths(args.output_dir, args.bag)

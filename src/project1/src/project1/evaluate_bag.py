@@ -172,13 +172,14 @@ def write_tum_files(paths, evaluation):
     return [paths['groundtruth'], paths['odometry']]
 
 
-def write_plots(paths, evaluations, name, frame_id='world'):
-    """Trajectory and error PNGs of {label: Evaluation} for the bag called ``name``."""
+def write_plots(paths, evaluations, name, frame_id='world', what='odometry'):
+    """Trajectory and error PNGs (``output_paths``) of {label: Evaluation} for the bag called
+    ``name``; the titles call the odometry ``what``."""
     from .plotting import plot_errors, plot_trajectories  # matplotlib: only when plotting
     return [plot_trajectories(paths['trajectory'], evaluations,
-                              '%s: odometry over ground truth' % name, frame_id),
+                              '%s: %s over ground truth' % (name, what), frame_id),
             plot_errors(paths['errors'], evaluations,
-                        '%s: odometry error against ground truth' % name)]
+                        '%s: %s error against ground truth' % (name, what))]
 
 
 def _parser():

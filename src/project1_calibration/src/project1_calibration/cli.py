@@ -13,6 +13,7 @@ import os
 import sys
 import time
 
+from project1 import evaluate_bag
 from project1.bag_io import POSE_TOPIC, WHEEL_TOPIC, CourseBagError, read_course_bag
 from project1.evaluation import EvaluationError
 from project1.frames import GroundTruthExtrinsics
@@ -151,22 +152,19 @@ def _improvement_lines(table):
 
 
 def write_plots(directory, table):
-    """Trajectory and error PNGs per bag (RK): the paths written."""
+    """Trajectory and error PNGs per bag (RK), named as the evaluate command of project1
+    names them: the paths written."""
     try:
         os.makedirs(directory, exist_ok=True)
     except OSError as error:
         raise CommandError('cannot create plot directory %s: %s'
                            % (directory, error.strerror or error))
-    from project1.plotting import plot_errors, plot_trajectories  # matplotlib: only if asked
     written = []
     for bag, rows in table.items():
-        stem = os.path.splitext(os.path.basename(bag))[0]
         chosen = {label: evaluations[IntegrationMethod.RK] for label, evaluations in rows.items()}
         try:
-            written.append(plot_trajectories(os.path.join(directory, stem + '_trajectory.png'),
-                                             chosen, '%s: odometry (RK) over ground truth' % bag))
-            written.append(plot_errors(os.path.join(directory, stem + '_errors.png'), chosen,
-                                       '%s: odometry (RK) error against ground truth' % bag))
+            written += evaluate_bag.write_plots(evaluate_bag.output_paths(directory, bag),
+                                                chosen, bag, what='odometry (RK)')
         except OSError as error:
             raise CommandError('cannot write plots in %s: %s'
                                % (directory, error.strerror or error))

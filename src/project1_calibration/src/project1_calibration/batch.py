@@ -43,8 +43,8 @@ MIN_ROTATION = 1.0        # rad turned: l+w and the marker offset need rotation
 MIN_GROUND_TRUTH = 50     # usable ground-truth samples per bag
 
 FIT_METHOD = IntegrationMethod.RK
-HEADING_WEIGHT = 0.5      # m per rad: a heading error counts like this position error
-ROBUST_SCALE = 0.02       # m: residuals beyond this are weighted down (soft L1)
+HEADING_WEIGHT = 0.2      # m per rad: a heading error counts like this position error
+ROBUST_SCALE = 0.05       # m: residuals beyond this are weighted down (soft L1)
 FD_STEP = 1e-3            # finite-difference step in units of each parameter's scale
 MAX_NFEV = 100
 

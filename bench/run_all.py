@@ -1,0 +1,168 @@
+#!/usr/bin/env python3
+"""Runs every benchmark, prints the figures and writes them to docs/benchmarks.md.
+
+1. live throughput (bench/live_throughput.py): a long course-format bag played at 20, 50,
+   100, 200, 400x through the node with every output recorded;
+2. latency (bench/latency.py): JointState publication -> odom arrival, course rate and 20x;
+3. offline throughput (bench/offline_throughput.py): odometry_from_bag and the core alone;
+4. calibration time (bench/calibration_time.py): calibrate on bag1 + bag2.
+
+Benchmarks are not tests: nothing here asserts a time. ROS masters use ports 11461-11469.
+
+    scripts/with_ros.sh /usr/bin/python3 bench/run_all.py [--skip-live] [--output FILE]
+"""
+
+import argparse
+import datetime
+import io
+import os
+import pathlib
+import platform
+import subprocess
+import sys
+import tempfile
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import calibration_time  # noqa: E402
+import latency  # noqa: E402
+import offline_throughput  # noqa: E402
+
+REPO_ROOT = pathlib.Path(__file__).resolve().parent.parent
+LIVE_RATES = (20.0, 50.0, 100.0, 200.0, 400.0)
+PORTS = iter(range(11461, 11470))
+
+
+def _read(path):
+    try:
+        with open(path) as f:
+            return f.read()
+    except OSError:
+        return ''
+
+
+def _command(arguments):
+    try:
+        return subprocess.run(arguments, capture_output=True, text=True,
+                              cwd=REPO_ROOT).stdout.strip()
+    except OSError:
+        return ''
+
+
+def machine_lines():
+    cpu = next((line.split(':', 1)[1].strip() for line in _read('/proc/cpuinfo').splitlines()
+                if line.startswith('model name')), platform.processor() or '?')
+    memory = next((line.split()[1] for line in _read('/proc/meminfo').splitlines()
+                   if line.startswith('MemTotal')), '0')
+    system = next((line.split('=', 1)[1].strip('"') for line in
+                   _read('/etc/os-release').splitlines() if line.startswith('PRETTY_NAME')), '?')
+    commit = _command(['git', 'rev-parse', '--short', 'HEAD'])
+    dirty = ' (with uncommitted changes in the tree)' if _command(
+        ['git', 'status', '--porcelain', '--untracked-files=no']) else ''
+    rospy = _command(['dpkg-query', '-W', '-f', '${Version}', 'python3-rospy'])
+    return [
+        '| | |', '|---|---|',
+        '| date | %s |' % datetime.datetime.now(datetime.timezone.utc).strftime(
+            '%Y-%m-%d %H:%M UTC'),
+        '| CPU | %s, %d logical cores |' % (cpu, os.cpu_count() or 0),
+        '| memory | %.1f GiB |' % (int(memory) / 1024.0 ** 2),
+        '| system | %s, kernel %s |' % (system, platform.release()),
+        '| Python | %s (%s) |' % (platform.python_version(), sys.executable),
+        '| ROS | ROS 1 from Debian packages (python3-rospy %s) |' % (rospy or '?'),
+        '| commit | %s%s |' % (commit or '?', dirty),
+        '| load average before | %s |' % _read('/proc/loadavg').split(' ')[0],
+    ]
+
+
+def run_live(work_dir):
+    """live_throughput's runs at LIVE_RATES: (report lines, highest complete rate)."""
+    try:
+        import live_throughput
+    except ImportError as error:
+        return ['live throughput not measured: bench/live_throughput.py cannot be imported '
+                '(%s)' % error], None
+    bags = [str(p) for p in live_throughput.DEFAULT_BAGS]
+    bag_path = os.path.join(work_dir, 'course_x2.bag')
+    wheel_count = live_throughput.build_long_bag(bag_path, bags * 2)
+    out = io.StringIO()
+    out.write('bag: bag1 + bag2 joined twice: %d wheel messages, %.1f s of recording\n'
+              % (wheel_count, 2 * sum(offline_throughput._bag_facts(b)[0] for b in bags)))
+    highest = None
+    for rate in LIVE_RATES:
+        result = live_throughput.run_rate(bag_path, wheel_count, rate, next(PORTS), work_dir)
+        if live_throughput.print_report(result, wheel_count, out):
+            highest = rate
+    out.write('\nhighest rate with every output recorded and in order: %s\n'
+              % ('%gx' % highest if highest else 'none of the rates'))
+    return out.getvalue().rstrip('\n').split('\n'), highest
+
+
+NOTES = [
+    '',
+    '## Reading the figures',
+    '',
+    '- Offline: *process* is `python3 src/project1/nodes/odometry_from_bag IN --output OUT` '
+    'from start to exit; *in-proc* the same work without interpreter start-up and imports, '
+    'split into *read* (project1.rawbag: the whole file, chunk by chunk), *odometry* '
+    '(JointState decoding, WheelOdometry, filling and serialising the four outputs, sorting) '
+    'and *write*. `rosrun` itself adds a constant (its rospack look-up) on top. *core* is '
+    'WheelOdometry.update alone on decoded messages. The rosbag columns are what rosbag\'s '
+    'Python API takes to read the input and write the output, the reason project1.rawbag '
+    'exists.',
+    '- Latency: the probe publishes with a synchronous publisher and subscribes /odom in one '
+    'process; the figure includes both serialisations and the loopback TCP hops.',
+    '- Live throughput: the node\'s CPU time per message gives the rate it can sustain; '
+    'above it, messages queue (none are lost while the input queue has room) and the '
+    'outputs fall behind the input.',
+]
+
+
+def section(title, command, lines):
+    return ['', '## %s' % title, '', '`%s`' % command, '', '```'] + lines + ['```']
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
+    parser.add_argument('--skip-live', action='store_true', help='no live throughput runs')
+    parser.add_argument('--output', default=str(REPO_ROOT / 'docs' / 'benchmarks.md'))
+    args = parser.parse_args(argv)
+    machine = machine_lines()
+    sections = []
+
+    def record(title, command, lines):
+        print('\n== %s\n%s' % (title, '\n'.join(lines)), flush=True)
+        sections.extend(section(title, command, lines))
+
+    with tempfile.TemporaryDirectory(prefix='project1_bench_') as work_dir:
+        record('Offline throughput', 'bench/offline_throughput.py',
+               offline_throughput.report_lines(offline_throughput.measure()))
+        record('Calibration time', 'bench/calibration_time.py',
+               calibration_time.report_lines(calibration_time.measure()))
+        latency_dir = os.path.join(work_dir, 'latency')
+        os.makedirs(latency_dir)
+        record('Latency', 'bench/latency.py',
+               latency.report_lines(latency.measure(port=next(PORTS), work_dir=latency_dir)))
+        if not args.skip_live:
+            lines, _ = run_live(work_dir)
+            record('Live throughput', 'bench/live_throughput.py --rates %s'
+                   % ' '.join('%g' % r for r in LIVE_RATES), lines)
+    machine.append('| load average after | %s |' % _read('/proc/loadavg').split(' ')[0])
+    document = [
+        '# Benchmarks',
+        '',
+        'Written by `scripts/with_ros.sh /usr/bin/python3 bench/run_all.py`; each section '
+        'names the script that measures it alone. Benchmarks are not tests: nothing asserts '
+        'a time, and CI times nothing.',
+        '',
+        'The machine below was **shared with other developers working at the same time** '
+        '(builds, test suites): figures are the best of a few runs where the script repeats, '
+        'and can be off by tens of percent from a quiet machine; the load averages before '
+        'and after are given.',
+        '',
+    ] + machine + sections + NOTES
+    with open(args.output, 'w') as stream:
+        stream.write('\n'.join(document) + '\n')
+    print('\nwrote %s' % args.output)
+
+
+if __name__ == '__main__':
+    main()

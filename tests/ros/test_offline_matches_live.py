@@ -110,6 +110,10 @@ class OfflineMatchesLiveTest(unittest.TestCase):
         expected = offline_outputs(path, method, namespace)
         messages = wheel_messages(path)
         seconds = self.feed(bag, namespace, messages)
+        # Every topic has its own connection: wait for each to deliver all it should.
+        for name, offline in expected.items():
+            if name != '/tf':
+                self.inboxes[name].wait_for_count(len(offline))
         wait_until(lambda: len(self.live_tf(namespace)) >= len(expected['/tf']),
                    'the /tf messages of %s' % namespace)
         live = {name: [msg._buff for msg in self.inboxes[name].messages]

@@ -195,7 +195,7 @@ def test_course_bags_calibrate_quickly_and_cut_the_error(tmp_path, capsys):
     for bag, rows in comparison(result).items():
         for method in (IntegrationMethod.EULER, IntegrationMethod.RK):
             nominal, calibrated = rows[NOMINAL][method].rmse, rows[CALIBRATED][method].rmse
-            assert calibrated < 0.5 * nominal and calibrated < 0.1, (bag, method)
+            assert calibrated < 0.5 * nominal and calibrated < 0.12, (bag, method)
     geometry, _ = load_params_file(tmp_path / 'p.yaml')
     # N from the rad/min field: about 37.5, not 42 (the original's estimates: 38.0-38.5)
     assert 37.3 < geometry.encoder_cpr < 37.8

@@ -1,17 +1,25 @@
-"""The batch calibrator: robot parameters and ground-truth extrinsics from whole bags (no ROS).
+"""The batch calibrator: robot parameters and ground-truth extrinsics from bags (no ROS).
 
-Two stages, after SPEC section 4 (from ticks and ground truth only r/N and l+w are
+After SPEC section 4 (from ticks and ground truth only r/N and l+w are
 identifiable; N is separable only through the rad/min field):
 
 1. N from encoder ticks against the rad/min field, over all wheels and bags: tick counts
    and rpm integrals over windows of ``CPR_WINDOW`` seconds, a ratio of sums after a
    median/MAD outlier cut. The field lags the ticks (~60 ms) but the window sums telescope,
    so the lag cancels.
-2. A nonlinear least-squares fit (scipy least_squares, soft-L1 loss) of the whole odometry
-   trajectories to the ground truth, jointly over all bags: r (N fixed at its estimate),
-   l+w, and the extrinsics (marker x, y in base_link, yaw offset, time offset). Each bag's
-   odometry starts on its first ground-truth pose through those extrinsics; the residuals
-   are project1.evaluation's errors, so the fit minimises what the evaluation reports.
+2. Nonlinear least-squares fits (scipy least_squares, soft-L1 loss) of the odometry
+   trajectories to the ground truth, jointly over all bags; the residuals are
+   project1.evaluation's errors (each trajectory starts on its first ground-truth pose
+   through the extrinsics), so the fits minimise what the evaluation reports:
+   a. the ground-truth extrinsics (marker x, y in base_link, yaw offset, time offset) over
+      windows of ``WINDOW`` seconds, each aligned on its own first pose: there they show
+      directly (the direction of motion against the marker's yaw, the lever arm in turns,
+      the timing of every start and stop), and no drift builds up that they could absorb.
+      Fitted over whole bags they absorb it: a 0.3 s clock offset on bag2 alone, a yaw
+      offset 0.03 rad off; on held-out thirds of bag1 and bag2 the windowed extrinsics
+      gave 0.036 m RMSE against 0.051 m.
+   b. r (N fixed at its estimate) and l+w over the whole trajectories, the extrinsics
+      fixed: these set how the odometry drifts over a bag.
 
 Parameters the data cannot determine (too little translation or rotation, no rad/min
 field, no ground truth) are held at their nominal (or given) values, with the reason.
@@ -47,6 +55,9 @@ HEADING_WEIGHT = 0.2      # m per rad: a heading error counts like this position
 ROBUST_SCALE = 0.05       # m: residuals beyond this are weighted down (soft L1)
 FD_STEP = 1e-3            # finite-difference step in units of each parameter's scale
 MAX_NFEV = 100
+WINDOW = 2.0              # s: the extrinsics are fitted over windows this long
+WINDOW_MARGIN = 0.5       # s of odometry beyond a window's ground truth (the offset's bound)
+MIN_WINDOW_SAMPLES = 20   # ground-truth samples a window needs
 
 
 @dataclass(frozen=True)
@@ -68,6 +79,7 @@ FIT_PARAMETERS = (
     FitParameter('time_offset', 'time offset', 's', 1e-2, (-0.5, 0.5)),
 )
 FIT_NAMES = tuple(p.name for p in FIT_PARAMETERS)
+EXTRINSIC_NAMES = ('marker_x', 'marker_y', 'yaw_offset', 'time_offset')
 HOLDABLE = FIT_NAMES + ('encoder_cpr',)
 
 
@@ -357,6 +369,58 @@ def _covariance(result, fit):
     return inverse * variance * tau * np.outer(fit.scale, fit.scale), tau
 
 
+def _windows(course, geometry):
+    """The course cut into WINDOW pieces that move and have ground truth, each a Course
+    (aligned on its own first ground-truth pose when fitted). A piece's odometry reaches
+    WINDOW_MARGIN beyond its ground truth on both sides, so that no time offset within the
+    bounds compares a sample with odometry held at a piece's end."""
+    gt = course.ground_truth
+    trajectory = odometry_trajectory(course.stamps, course.ticks, geometry, FIT_METHOD)
+    pieces = []
+    for begin in np.arange(course.stamps[0] + WINDOW_MARGIN,
+                           course.stamps[-1] - WINDOW_MARGIN - 0.5 * WINDOW,
+                           WINDOW):
+        end = begin + WINDOW
+        wheel = (course.stamps >= begin - WINDOW_MARGIN) & (course.stamps <= end + WINDOW_MARGIN)
+        truth = (gt.stamps >= begin) & (gt.stamps <= end)
+        inside = (trajectory.stamps >= begin) & (trajectory.stamps <= end)
+        moved = np.count_nonzero(inside) > 1 and (
+            np.hypot(np.ptp(trajectory.x[inside]), np.ptp(trajectory.y[inside])) > 0.02
+            or np.ptp(trajectory.theta[inside]) > 0.05)
+        if moved and np.count_nonzero(truth) >= MIN_WINDOW_SAMPLES:
+            samples = replace(gt, stamps=gt.stamps[truth], x=gt.x[truth], y=gt.y[truth],
+                              yaw=gt.yaw[truth], excluded={})
+            pieces.append(replace(course, stamps=course.stamps[wheel],
+                                  ticks=course.ticks[wheel], rpm=course.rpm[wheel],
+                                  ground_truth=samples, notes=[]))
+    return pieces
+
+
+def _fit(result, courses, geometry, extrinsics, names):
+    """(values, 1-sigma, the _TrajectoryFit) of ``names`` fitted to ``courses``; counts,
+    time and warnings go into ``result``."""
+    fit = _TrajectoryFit(courses, geometry, extrinsics, names)
+    began = time.monotonic()
+    solution = least_squares(fit.residuals, np.zeros(len(names)), jac=fit.jacobian,
+                             bounds=fit.bounds(), loss='soft_l1', f_scale=ROBUST_SCALE,
+                             x_scale=1.0, max_nfev=MAX_NFEV)
+    result.fit_seconds += time.monotonic() - began
+    result.fit_iterations += int(solution.nfev)
+    result.fit_evaluations += fit.evaluations
+    values = fit.values(solution.x)
+    covariance, result.correlation_time = _covariance(solution, fit)
+    for p, value in zip(fit.parameters, values):
+        low, high = p.bounds
+        if min(value - low, high - value) < 1e-6 * (high - low):
+            result.warnings.append('%s ended at its bound %g %s: the fit is not trustworthy'
+                                   % (p.label, low if value - low < high - value else high,
+                                      p.unit))
+    if not solution.success:
+        result.warnings.append('the trajectory fit stopped without converging: %s'
+                               % solution.message)
+    return values, np.sqrt(np.clip(np.diag(covariance), 0.0, None)), fit
+
+
 @dataclass
 class CalibrationResult:
     geometry: RobotGeometry
@@ -412,31 +476,28 @@ def calibrate(courses, nominal=None, nominal_extrinsics=None, hold=()):
     for name, reason in held.items():
         estimates[name] = Estimate(_parameter_value(geometry, extrinsics, name), 0.0,
                                    'held: ' + reason, True)
+    source = 'trajectory fit to the ground truth of %d bag(s)' % len(with_truth)
+    local = [name for name in names if name in EXTRINSIC_NAMES]
+    if local:
+        # The extrinsics are seen directly over a few seconds; over whole bags they can also
+        # pose as a share of the odometry's drift (on bag2 alone a 0.3 s clock offset).
+        windows = [piece for course in with_truth for piece in _windows(course, geometry)]
+        if windows:
+            values, sigma, _ = _fit(result, windows, geometry, extrinsics, names)
+            window_source = ('fit to the ground truth over %d windows of %g s (no drift to '
+                             'absorb)' % (len(windows), WINDOW))
+            for name in local:
+                k = names.index(name)
+                extrinsics = replace(extrinsics, **{name: float(values[k])})
+                estimates[name] = Estimate(float(values[k]), float(sigma[k]), window_source)
+            names = [name for name in names if name not in local]
     if names:
-        fit = _TrajectoryFit(with_truth, geometry, extrinsics, names)
-        began = time.monotonic()
-        solution = least_squares(fit.residuals, np.zeros(len(names)), jac=fit.jacobian,
-                                 bounds=fit.bounds(), loss='soft_l1', f_scale=ROBUST_SCALE,
-                                 x_scale=1.0, max_nfev=MAX_NFEV)
-        result.fit_seconds = time.monotonic() - began
-        result.fit_iterations = int(solution.nfev)
-        result.fit_evaluations = fit.evaluations
-        values = fit.values(solution.x)
-        covariance, result.correlation_time = _covariance(solution, fit)
-        sigma = np.sqrt(np.clip(np.diag(covariance), 0.0, None))
-        source = 'trajectory fit to the ground truth of %d bag(s)' % len(with_truth)
+        values, sigma, fit = _fit(result, with_truth, geometry, extrinsics, names)
         for p, value, s in zip(fit.parameters, values, sigma):
             estimates[p.name] = Estimate(float(value), float(s), source +
                                          (radius_note if p.name == 'wheel_radius' else ''))
-            low, high = p.bounds
-            if min(value - low, high - value) < 1e-6 * (high - low):
-                warnings.append('%s ended at its bound %g %s: the fit is not trustworthy'
-                                % (p.label, low if value - low < high - value else high,
-                                   p.unit))
-        if not solution.success:
-            warnings.append('the trajectory fit stopped without converging: %s'
-                            % solution.message)
-        result.geometry, result.extrinsics = _with_values(geometry, extrinsics, names, values)
+        geometry, extrinsics = _with_values(geometry, extrinsics, names, values)
+    result.geometry, result.extrinsics = geometry, extrinsics
     _check_anything_estimated(result)
     return result
 

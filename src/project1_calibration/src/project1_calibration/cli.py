@@ -9,6 +9,7 @@ against the ground truth through project1.evaluation; ``calibrate`` fits the par
 """
 
 import argparse
+import math
 import os
 import sys
 import time
@@ -125,17 +126,19 @@ def parameter_table(result, nominal, nominal_extrinsics):
 
 def error_table(table):
     """Lines of the per-bag error figures: {bag: {params label: {method: Evaluation}}}."""
-    lines = ['%-14s %-11s %-6s %9s %9s %9s %9s %13s %9s' % (
-        'bag', 'parameters', 'method', 'RMSE (m)', 'mean (m)', 'max (m)', 'final (m)',
-        'heading (deg)', 'final/m')]
+    bag_width = max([14] + [len(bag) for bag in table])
+    label_width = max([11] + [len(label) for rows in table.values() for label in rows])
+    row = '%%-%ds %%-%ds %%-6s' % (bag_width, label_width)
+    lines = [row % ('bag', 'parameters', 'method') + ' %9s %9s %9s %9s %13s %9s' % (
+        'RMSE (m)', 'mean (m)', 'max (m)', 'final (m)', 'heading (deg)', 'final/m')]
     for bag, rows in table.items():
         for label, evaluations in rows.items():
             for method, evaluation in evaluations.items():
-                lines.append('%-14s %-11s %-6s %9.4f %9.4f %9.4f %9.4f %13.2f %8.2f%%' % (
-                    bag, label, METHOD_NAMES[method], evaluation.rmse, evaluation.mean,
-                    evaluation.max, evaluation.final,
-                    57.29577951308232 * evaluation.heading_rmse,
-                    100.0 * evaluation.final_per_metre))
+                lines.append(row % (bag, label, METHOD_NAMES[method]) +
+                             ' %9.4f %9.4f %9.4f %9.4f %13.2f %8.2f%%' % (
+                                 evaluation.rmse, evaluation.mean, evaluation.max,
+                                 evaluation.final, math.degrees(evaluation.heading_rmse),
+                                 100.0 * evaluation.final_per_metre))
     return lines
 
 

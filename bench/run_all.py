@@ -56,8 +56,9 @@ def machine_lines():
     system = next((line.split('=', 1)[1].strip('"') for line in
                    _read('/etc/os-release').splitlines() if line.startswith('PRETTY_NAME')), '?')
     commit = _command(['git', 'rev-parse', '--short', 'HEAD'])
-    dirty = ' (with uncommitted changes in the tree)' if _command(
-        ['git', 'status', '--porcelain', '--untracked-files=no']) else ''
+    changed = [line.split(maxsplit=1)[1] for line in _command(
+        ['git', 'status', '--porcelain', '--untracked-files=no']).splitlines()]
+    dirty = ' plus uncommitted changes to %s' % ', '.join(changed) if changed else ''
     rospy = _command(['dpkg-query', '-W', '-f', '${Version}', 'python3-rospy'])
     return [
         '| | |', '|---|---|',

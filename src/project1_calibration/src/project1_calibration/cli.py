@@ -189,9 +189,10 @@ def _common_arguments(parser):
 def _calibrate_parser():
     parser = argparse.ArgumentParser(
         prog='calibrate',
-        description='Calibrate the mecanum robot (N from the rad/min field, r and l+w and the '
-                    'ground-truth extrinsics from a fit of whole odometry trajectories to the '
-                    'ground truth) from one or more course bags; write a params file.')
+        description='Calibrate the mecanum robot from one or more course bags and write a '
+                    'params file: N from the rad/min field; the ground-truth extrinsics from '
+                    'a fit of the odometry to the ground truth over 2 s windows; r and l+w '
+                    'from a fit over the whole trajectories.')
     parser.add_argument('bags', nargs='+', metavar='BAG')
     parser.add_argument('--output', '-o', required=True, metavar='PARAMS.yaml',
                         help='params file to write (the odometry launch file loads it)')

@@ -227,7 +227,7 @@ def calibrate_main(argv=None):
     print('\n'.join(report))
     print()
     print('calibrated %d bag(s) in %.2f s (reading %.2f s, trajectory fit %.2f s: %d '
-          'iterations, %d odometry runs)' % (len(courses), total, read_seconds,
+          'iterations, %d residual evaluations)' % (len(courses), total, read_seconds,
                                              result.fit_seconds, result.fit_iterations,
                                              result.fit_evaluations))
     print('wrote %s' % args.output)

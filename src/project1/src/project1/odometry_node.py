@@ -6,6 +6,7 @@ reconfigure callbacks (rospy runs them in different threads).
 """
 
 import math
+import queue
 import threading
 import time
 
@@ -26,11 +27,13 @@ from .frames import GroundTruthExtrinsics, compose, inverse, quaternion_from_yaw
     yaw_from_quaternion
 from .integration import IntegrationMethod
 from .kinematics import WHEELS, MecanumKinematics
+from .master_watch import MasterWatch, wait_for_master
 from .odometry import Event, Pose2D, Skip, VelocitySource, WheelOdometry
 from .odometry_messages import DEFAULT_POSE_COVARIANCE, DEFAULT_TWIST_COVARIANCE, \
     OdometryMessages, WheelSpeedMessage, covariance_matrix
 from .params_file import ParamsFileError, parse_params
 
+NODE_NAME = 'fw_omnidirectional_robot_node'
 SET_POSE_RESPONSE = 'a new pose has been set'
 # Messages per subscriber connection: a bag played at 200x makes a backlog of thousands,
 # and dropping any of them is what this node must not do (a full queue is a few tens of MB).
@@ -101,7 +104,7 @@ class OdometryNode:
         self._skipped = {reason: 0 for reason in Skip}
         self._events = {event: 0 for event in Event}
         self._cmd_vel_rejected = 0
-        self._diagnostics_window = (time.monotonic(), 0)
+        self._diagnostics_window = (time.monotonic(), 0, 0)  # when, received, problems
 
         self._reconfigure = ReconfigureServer(dynamic_recConfig, self._on_reconfigure)
         self._service = rospy.Service('set_pose', SetPose, self._on_set_pose)
@@ -111,11 +114,24 @@ class OdometryNode:
                 queue_size=1)
         self._cmd_vel_sub = rospy.Subscriber('cmd_vel', TwistStamped, self._on_cmd_vel,
                                              queue_size=None)
-        self._wheel_sub = rospy.Subscriber('wheel_states', JointState, self._on_wheel_states,
+        # rospy runs a subscriber's callback in the thread that reads its socket. This one only
+        # queues the message, so the socket is drained at any input rate (a bag played at
+        # 200x does not overflow the player's queue) and the work thread catches up after.
+        self._input_limit = _float_param('~input_queue_size', 100000)
+        if self._input_limit < 1:
+            raise ConfigError('~input_queue_size must be at least 1, got %r' % self._input_limit)
+        self._input = queue.SimpleQueue()
+        self._input_dropped = 0
+        threading.Thread(target=self._work, name='odometry', daemon=True).start()
+        self._wheel_sub = rospy.Subscriber('wheel_states', JointState, self._queue_wheel_states,
                                            queue_size=None, tcp_nodelay=True)
         # Wall-clock period: diagnostics keep coming while a bag's /clock is paused.
         self._diagnostics_period = _float_param('~diagnostics_period', 1.0)
         threading.Thread(target=self._diagnostics_loop, daemon=True).start()
+        # rospy does not register again with a restarted master; this does (0: off).
+        master_check_period = _float_param('~master_check_period', 1.0)
+        if master_check_period > 0:
+            self._master_watch = MasterWatch(master_check_period)
         rospy.loginfo('odometry ready: %s integration, velocities from %s, r=%.5f l=%.5f '
                       'w=%.5f N=%.3f T=%.3f, initial pose (%.3f, %.3f, %.3f)',
                       self._odometry.method.name, self._odometry.velocity_source.value,
@@ -183,6 +199,19 @@ class OdometryNode:
 
     # --- callbacks ------------------------------------------------------------------------
 
+    def _queue_wheel_states(self, msg):
+        if self._input.qsize() < self._input_limit:
+            self._input.put(msg)
+            return
+        self._input_dropped += 1
+        self._warnings.warn('input queue', 'wheel_states message dropped: %d messages wait to '
+                            'be processed (~input_queue_size)' % self._input_limit)
+
+    def _work(self):
+        get, handle = self._input.get, self._on_wheel_states
+        while True:
+            handle(get())
+
     def _on_wheel_states(self, msg):
         stamp = msg.header.stamp
         with self._lock:
@@ -245,7 +274,16 @@ class OdometryNode:
         return SetPoseResponse(SET_POSE_RESPONSE)
 
     def _on_reconfigure(self, config, level):
-        method = IntegrationMethod(config.odometry_integration_type)
+        try:
+            method = IntegrationMethod.parse(config.odometry_integration_type)
+        except ValueError as error:
+            # The server clamps to the cfg's range; anything else that gets through is
+            # answered with the method in use.
+            with self._lock:
+                current = self._odometry.method
+            rospy.logwarn('dynamic reconfigure refused: %s; kept %s', error, current.name)
+            config.odometry_integration_type = int(current)
+            return config
         with self._lock:
             changed = method is not self._odometry.method
             self._odometry.method = method
@@ -283,6 +321,8 @@ class OdometryNode:
             self._publish_diagnostics()
 
     def _publish_diagnostics(self):
+        """Counts since start-up; WARN while messages were skipped, re-anchored or dropped
+        in the last period, OK again once the input is clean."""
         with self._lock:
             received, published = self._received, self._published
             skipped = dict(self._skipped)
@@ -290,20 +330,28 @@ class OdometryNode:
             method = self._odometry.method.name
         with self._rpm_lock:
             rejected = self._cmd_vel_rejected
-        now = time.monotonic()
-        start, start_count = self._diagnostics_window
-        self._diagnostics_window = (now, received)
-        rate = (received - start_count) / (now - start) if now > start else 0.0
-        problems = sum(skipped.values()) + rejected + sum(
+        dropped, backlog = self._input_dropped, self._input.qsize()
+        problems = sum(skipped.values()) + rejected + dropped + sum(
             count for event, count in events.items() if event is not Event.FIRST)
+        now = time.monotonic()
+        start, start_received, start_problems = self._diagnostics_window
+        self._diagnostics_window = (now, received, problems)
+        period = now - start
+        rate = (received - start_received) / period if period > 0 else 0.0
+        recent = problems - start_problems
         status = DiagnosticStatus()
         status.name = '%s: odometry' % rospy.get_name().lstrip('/')
         status.hardware_id = 'mecanum_base'
-        status.level = DiagnosticStatus.WARN if problems else DiagnosticStatus.OK
-        status.message = ('%d input messages not integrated' % problems if problems
-                          else 'all input messages integrated')
+        if recent:
+            status.level = DiagnosticStatus.WARN
+            status.message = ('%d messages skipped, re-anchored or dropped in the last %.1f s'
+                              % (recent, period))
+        else:
+            status.level = DiagnosticStatus.OK
+            status.message = 'all input messages integrated in the last %.1f s' % period
         values = [('input messages', received), ('odometry published', published),
-                  ('input rate (Hz)', '%.1f' % rate), ('integration', method),
+                  ('input rate (Hz)', '%.1f' % rate), ('input backlog', backlog),
+                  ('input dropped (queue full)', dropped), ('integration', method),
                   ('cmd_vel rejected', rejected)]
         values += [('skipped: %s' % reason.value, count) for reason, count in skipped.items()]
         values += [('re-anchored: %s' % event.value, count) for event, count in events.items()]
@@ -315,10 +363,14 @@ class OdometryNode:
 
 
 def main():
-    rospy.init_node('fw_omnidirectional_robot_node')
+    try:
+        wait_for_master(NODE_NAME)
+    except KeyboardInterrupt:
+        raise SystemExit(1)
+    rospy.init_node(NODE_NAME)
     try:
         OdometryNode()
     except ConfigError as error:
-        rospy.logfatal('fw_omnidirectional_robot_node: invalid parameter: %s', error)
+        rospy.logfatal('%s: invalid parameter: %s', NODE_NAME, error)
         raise SystemExit(2)
     rospy.spin()

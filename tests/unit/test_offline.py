@@ -17,9 +17,10 @@ import genpy
 import numpy as np
 import pytest
 import rosbag
-from geometry_msgs.msg import PoseStamped
+from geometry_msgs.msg import PoseStamped, TransformStamped
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
+from tf2_msgs.msg import TFMessage
 
 from conftest import course_bag
 from testsupport.course_bags import REPO_ROOT
@@ -211,6 +212,25 @@ def test_input_topics_copied_unchanged_and_output_topics_replaced(sim_bag, tmp_p
     assert rosbag_messages(first_out, inputs) == rosbag_messages(sim_bag, inputs)
 
 
+def test_other_tf_publishers_are_kept(sim_bag, tmp_path):
+    with_tf = tmp_path / 'with_tf.bag'
+    shutil.copy(sim_bag, with_tf)
+    transform = TransformStamped()
+    transform.header.stamp = genpy.Time.from_sec(T0 + 1.0)
+    transform.header.frame_id, transform.child_frame_id = 'base_link', 'laser'
+    transform.transform.rotation.w = 1.0
+    with rosbag.Bag(str(with_tf), 'a') as bag:
+        bag.write('/tf', TFMessage([transform]), transform.header.stamp,
+                  connection_header={'callerid': '/laser_tf_publisher', 'topic': '/tf',
+                                     'type': TFMessage._type, 'md5sum': TFMessage._md5sum,
+                                     'message_definition': TFMessage._full_text})
+    out, summary = run_offline(str(with_tf), tmp_path)
+    assert summary.replaced == 0
+    frames = [msg.transforms[0].child_frame_id for _, msg, _ in
+              rosbag.Bag(out).read_messages(topics=['/tf'])]
+    assert frames.count('laser') == 1 and frames.count('base_link') == summary.wheel_messages
+
+
 @pytest.mark.parametrize('bag, method', sorted(SPEC_FINAL_POSES))
 def test_course_bags_final_pose_is_specs(bag, method, tmp_path):
     path = str(course_bag(bag))
@@ -242,13 +262,24 @@ def test_params_file_and_initial_pose_are_used(sim_bag, tmp_path, recording):
 
 
 def test_progress_is_reported(sim_bag, tmp_path, recording):
-    calls = []
+    calls = {}
+
+    def progress(label):
+        return lambda done, total: calls.setdefault(label, []).append((done, total))
     odometry, _ = offline.odometry_for()
-    offline.odometry_from_bag(sim_bag, str(tmp_path / 'out.bag'), odometry,
-                              progress=lambda done, total: calls.append((done, total)))
+    out = str(tmp_path / 'out.bag')
+    offline.odometry_from_bag(sim_bag, out, odometry, progress=progress)
     n = len(recording.wheel_stamps)
-    assert calls[0] == (0, n) and calls[-1] == (n, n)
-    assert [done for done, _ in calls] == sorted(done for done, _ in calls)
+    assert set(calls) == {'reading %s' % sim_bag, 'odometry %s' % sim_bag, 'writing %s' % out}
+    assert calls['odometry %s' % sim_bag][0] == (0, n)
+    assert calls['odometry %s' % sim_bag][-1] == (n, n)
+    written = sum(1 for _ in rosbag.Bag(out).read_messages())
+    assert calls['writing %s' % out][-1] == (written, written)
+    size = os.path.getsize(sim_bag)
+    reading = calls['reading %s' % sim_bag]
+    assert reading[0][0] == 0 and 0.9 * size < reading[-1][0] == reading[-1][1] <= size
+    for phase in calls.values():
+        assert [done for done, _ in phase] == sorted(done for done, _ in phase)
 
 
 # --- bad input ------------------------------------------------------------------------------

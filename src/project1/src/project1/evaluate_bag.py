@@ -30,7 +30,7 @@ from .bag_io import POSE_TOPIC, POSE_TYPE, WHEEL_TOPIC, CourseBagError, PoseColl
 from .evaluation import (EvaluationError, Trajectory, evaluate, ground_truth_samples,
                          increasing_stamps, marker_poses, relative_error, write_tum)
 from .frames import yaw_from_quaternion
-from .offline import ODOM_TOPIC, OfflineSummary, add_odometry_arguments, \
+from .offline import ODOM_TOPIC, OfflineSummary, add_odometry_arguments, no_progress, \
     odometry_for, odometry_from_arguments, wheel_updates
 from .progress import ProgressLine
 from .rawbag import read_bag
@@ -86,10 +86,11 @@ def _computed_trajectory(path, messages, odometry, wheel_topic, progress=None):
 
 
 def evaluate_bag(path, odometry=None, extrinsics=None, recompute=False, odom_topic=ODOM_TOPIC,
-                 wheel_topic=WHEEL_TOPIC, pose_topic=POSE_TOPIC, progress=None):
+                 wheel_topic=WHEEL_TOPIC, pose_topic=POSE_TOPIC, progress=no_progress):
     """BagEvaluation of a bag: its ``odom_topic`` if it has one and not ``recompute``, else
-    ``odometry`` (a WheelOdometry; nominal if None) run over its wheel messages."""
-    connections, messages = read_bag(path)
+    ``odometry`` (a WheelOdometry; nominal if None) run over its wheel messages.
+    ``progress`` as for offline.odometry_from_bag."""
+    connections, messages = read_bag(path, progress('reading %s' % path))
     types = {connection.topic: connection.datatype for connection in connections}
     check_topic(path, types, pose_topic, POSE_TYPE, required=True)
     if not recompute and check_topic(path, types, odom_topic, ODOM_TYPE, required=False):
@@ -99,7 +100,8 @@ def evaluate_bag(path, odometry=None, extrinsics=None, recompute=False, odom_top
         if odometry is None:
             odometry, _ = odometry_for()
         check_topic(path, types, wheel_topic, 'sensor_msgs/JointState', required=True)
-        trajectory = _computed_trajectory(path, messages, odometry, wheel_topic, progress)
+        trajectory = _computed_trajectory(path, messages, odometry, wheel_topic,
+                                          progress('odometry %s' % path))
         source = '%s integrated (%s, r=%.6f l=%.5f w=%.5f N=%.4f T=%.3f; %d poses)' % (
             wheel_topic, odometry.method.name, *_geometry_values(odometry),
             len(trajectory.stamps))
@@ -210,8 +212,7 @@ def main(argv=None):
     try:
         odometry, extrinsics = odometry_from_arguments(args)
         result = evaluate_bag(args.bag, odometry, extrinsics, args.recompute, args.odom_topic,
-                              args.wheel_topic, args.pose_topic,
-                              progress=ProgressLine('odometry %s' % args.bag))
+                              args.wheel_topic, args.pose_topic, progress=ProgressLine)
         os.makedirs(args.output_dir, exist_ok=True)
         paths = output_paths(args.output_dir, args.bag)
         written = write_tum_files(paths, result.evaluation)

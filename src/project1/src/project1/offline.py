@@ -8,8 +8,10 @@ stamp) and /cmd_vel stamped with the JointState's header stamp, and /wheels_rpm 
 from that cmd_vel (the node listens to its own cmd_vel). Header seq numbers count from 1
 per topic, as a rospy publisher numbers them. Each output is recorded at its stamp (bag
 time = header stamp); the input messages are copied unchanged (bytes, bag times,
-connection headers), except input messages on the output topics, which the new outputs
-replace. The output bag is written sorted by bag time, like a recording.
+connection headers), except those the new outputs replace: every input message on /odom,
+/cmd_vel and /wheels_rpm, and the /tf messages of an odometry node (caller id
+.../fw_omnidirectional_robot_node, e.g. a previous output); other /tf publishers' transforms
+stay. The output bag is written sorted by bag time, like a recording.
 
 Bags are read and written whole with project1.rawbag (rosbag's per-message API would cost
 more than everything else together; docs/benchmarks.md has the figures).
@@ -54,7 +56,7 @@ class OfflineSummary:
 
     wheel_messages: int = 0
     copied: int = 0                                # input messages copied unchanged
-    replaced: int = 0                              # input messages on output topics, left out
+    replaced: int = 0                              # input messages the outputs replace
     written: dict = field(default_factory=dict)    # output topic -> messages written
     skipped: dict = field(default_factory=dict)    # Skip -> count
     events: dict = field(default_factory=dict)     # Event (re-anchoring, not FIRST) -> count
@@ -108,36 +110,50 @@ class BagOutputs:
         self._write(WHEELS_RPM_TOPIC, self.wheel_speed.fill(stamp, vx, vy, omega), stamp)
 
 
+def no_progress(label):
+    """The progress factory that reports nothing (ProgressLine is the one that does)."""
+    return None
+
+
 def odometry_from_bag(in_path, out_path, odometry, wheel_topic=WHEEL_TOPIC, publish_tf=True,
-                      progress=None, write_progress=None):
+                      progress=no_progress):
     """Runs ``odometry`` (a WheelOdometry) over IN.bag and writes OUT.bag; an OfflineSummary.
 
-    CourseBagError for an input that cannot be read or has no usable wheel message, or an
-    output that cannot be written.
+    ``progress(label)`` gives the optional callable(done, total) of each phase ('reading
+    IN.bag', 'odometry IN.bag', 'writing OUT.bag'), e.g. ``ProgressLine``. CourseBagError
+    for an input that cannot be read or has no usable wheel message, or an output that cannot
+    be written.
     """
     if os.path.abspath(in_path) == os.path.abspath(out_path):
         raise CourseBagError('%s: the output would overwrite the input' % out_path)
-    connections, inputs = read_bag(in_path)
+    connections, inputs = read_bag(in_path, progress('reading %s' % in_path))
     check_topic(in_path, {c.topic: c.datatype for c in connections}, wheel_topic, WHEEL_TYPE,
                 required=True)
     summary = OfflineSummary()
     outputs = BagOutputs(odometry.kinematics, publish_tf)
     for stamp, result in wheel_updates(in_path, inputs, odometry, wheel_topic, summary,
-                                       progress):
+                                       progress('odometry %s' % in_path)):
         outputs.update(stamp, result.x, result.y, result.theta, result.vx, result.vy,
                        result.omega)
-    kept = [message for message in inputs if message.connection.topic not in OUTPUT_TYPES]
+    kept = [message for message in inputs if not _replaced(message.connection)]
     summary.copied = len(kept)
     summary.replaced = len(inputs) - len(kept)
     messages = kept + outputs.records
     messages.sort(key=_bag_time)  # stable: at equal times inputs first, outputs in order
     try:
-        write_bag(out_path, messages, progress=write_progress)
+        write_bag(out_path, messages, progress=progress('writing %s' % out_path))
     except OSError as error:
         _remove(out_path)
         raise CourseBagError('cannot write bag %s: %s' % (out_path, error.strerror or error))
     summary.written = dict(outputs.written)
     return summary
+
+
+def _replaced(connection):
+    """Whether an input connection carries what the new outputs replace."""
+    if connection.topic == TF_TOPIC:
+        return connection.header.get(b'callerid', b'').decode().endswith(NODE_NAME)
+    return connection.topic in OUTPUT_TYPES
 
 
 def _bag_time(message):
@@ -241,9 +257,7 @@ def main(argv=None):
     try:
         odometry, _ = odometry_from_arguments(args)
         summary = odometry_from_bag(args.input, args.output, odometry, args.wheel_topic,
-                                    publish_tf=not args.no_tf,
-                                    progress=ProgressLine('odometry %s' % args.input),
-                                    write_progress=ProgressLine('writing %s' % args.output))
+                                    publish_tf=not args.no_tf, progress=ProgressLine)
     except (ValueError, OSError) as error:  # CourseBagError, ParamsFileError are ValueErrors
         parser.exit(2, 'odometry_from_bag: error: %s\n' % error)
     except KeyboardInterrupt:
@@ -260,8 +274,8 @@ def _print_summary(args, odometry, summary, stream=sys.stdout):
                     ', '.join('%d %s' % (n, topic) for topic, n in summary.written.items()),
                     summary.copied, odometry.method.name, x, y, theta))
     if summary.replaced:
-        stream.write('  %d input messages on output topics (%s) were replaced\n'
-                     % (summary.replaced, ', '.join(OUTPUT_TYPES)))
+        stream.write('  %d input messages on the output topics were replaced\n'
+                     % summary.replaced)
     for reason, count in summary.skipped.items():
         stream.write('  skipped %d wheel messages: %s\n' % (count, reason.value))
     for event, count in summary.events.items():

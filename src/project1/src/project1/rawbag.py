@@ -94,7 +94,7 @@ def _record_at(buf, position):
     return fields, data_start, data_start + data_length
 
 
-def _read_plain(path):
+def _read_plain(path, progress):
     """Connections and messages (file order) of an uncompressed, unencrypted v2.0 bag."""
     try:
         with open(path, 'rb') as stream:
@@ -114,13 +114,19 @@ def _read_plain(path):
             raise _FastPathUnavailable()  # unindexed or cut short: rosbag reports it
         connections = {}
         messages = []
+        if progress:
+            progress(0, index_position)
         while position < index_position:
             fields, start, end = _record_at(buf, position)
             if bytes(fields[b'op']) == bytes([OP_CHUNK]):
                 if bytes(fields[b'compression']) != b'none':
                     raise _FastPathUnavailable()
                 _read_chunk(buf, start, end, connections, messages)
+                if progress:
+                    progress(end, index_position)
             position = end
+        if progress:
+            progress(index_position, index_position)
     except (struct.error, KeyError, ValueError, IndexError):
         raise _FastPathUnavailable()  # damaged: rosbag's reader reports how
     return list(connections.values()), messages
@@ -175,10 +181,12 @@ def _read_with_rosbag(path):
     return list(connections.values()), messages
 
 
-def read_bag(path):
-    """(connections, messages sorted by bag time, stable) of a whole bag; CourseBagError."""
+def read_bag(path, progress=None):
+    """(connections, messages sorted by bag time, stable) of a whole bag; CourseBagError.
+
+    ``progress`` is an optional callable(done, total) called after each chunk (bytes)."""
     try:
-        connections, messages = _read_plain(path)
+        connections, messages = _read_plain(path, progress)
     except _FastPathUnavailable:
         import rosbag  # only for the bags the plain reader leaves to it
         try:

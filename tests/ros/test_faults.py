@@ -1,0 +1,630 @@
+#!/usr/bin/env python3
+"""Issue 4: bad input to the real node (project1.launch, defaults), by a live publisher.
+
+For each case the test drives a clean run of readings from a pose, then the same readings
+from the same pose again with the bad messages slipped in between, and checks, message by
+message, that the valid readings came out bit for bit as in the clean run and as SPEC
+section 2 computes them (tests/testsupport/spec_reference.py); that the bad messages gave no
+output; that the node's log (/rosout) has a warning naming the problem, and few for a
+flood. At the end: no NaN or Inf in any output, quaternions normalised, covariances
+realistic, never two transforms with the same stamp, and /diagnostics counting every
+problem. Run by tests/ros/faults.test; case 12 (the master) is test_faults_master.py.
+"""
+
+import collections
+import math
+import os
+import subprocess
+import sys
+import threading
+import time
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), '..'))
+
+import dynamic_reconfigure.client  # noqa: E402
+from dynamic_reconfigure.msg import Config, DoubleParameter  # noqa: E402
+from dynamic_reconfigure.srv import Reconfigure  # noqa: E402
+import rospy  # noqa: E402
+import rostest  # noqa: E402
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402
+from geometry_msgs.msg import TwistStamped  # noqa: E402
+from rosgraph_msgs.msg import Log  # noqa: E402
+from sensor_msgs.msg import JointState  # noqa: E402
+from tf2_msgs.msg import TFMessage  # noqa: E402
+
+from testsupport import spec_reference as spec  # noqa: E402
+from testsupport.odometry_case import SET_POSE_TEXT, TOLERANCE, OdometryNodeCase, \
+    consistent_tick_deltas  # noqa: E402
+from testsupport.ros_harness import NODE, TIMEOUT, Inbox, WheelFeeder, transforms_stamp, \
+    wait_until  # noqa: E402
+
+GRID = rospy.Duration(0, WheelFeeder.GRID_NSECS)  # 1/512 s: below any step of random_script
+WARNING_PERIOD = 5.0  # the node's default ~warning_period
+START_POSE = (0.3, -0.2, 0.4)
+
+# The node's words for each problem (project1.odometry Skip and Event, the node's warnings):
+# the test checks that the log says them.
+MISSING_WHEEL = 'a wheel joint is missing from name'
+LENGTH_MISMATCH = 'name, position and velocity have different lengths'
+NO_POSITION = 'position is empty but the velocity source is ticks'
+NON_FINITE = 'a wheel reading is NaN or infinite'
+ZERO_STAMP = 'the header stamp is zero'
+REPEATED_STAMP = 'the stamp repeats the previous one (dt = 0)'
+OLD_STAMP = 'the stamp is older than the previous one'
+TIME_JUMP_RESET = 'time jumped backwards: tick baseline re-anchored and pose reset'
+GAP = 'gap between messages over max_dt: not integrated, re-anchored'
+WHEEL_SPEED_LIMIT = 'wheel speed over max_wheel_speed (encoder jump?): not integrated, ' \
+    're-anchored'
+CMD_VEL_REJECTED = 'cmd_vel ignored: a velocity is NaN or infinite'
+SET_POSE_REFUSED = 'set_pose refused'
+
+
+def joint_state(stamp, names, position, velocity=()):
+    msg = JointState()
+    msg.header.stamp = stamp
+    msg.header.frame_id = 'base_link'
+    msg.name, msg.position, msg.velocity = list(names), list(position), list(velocity)
+    return msg
+
+
+def pose_of(odom):
+    p, q = odom.pose.pose.position, odom.pose.pose.orientation
+    return p.x, p.y, 2.0 * math.atan2(q.z, q.w)
+
+
+def twist_of(odom):
+    t = odom.twist.twist
+    return t.linear.x, t.linear.y, t.angular.z
+
+
+def finite(*values):
+    return all(math.isfinite(v) for v in values)
+
+
+class FaultsTest(OdometryNodeCase):
+    # Problems this test caused, by the node's word for them: /diagnostics must count them.
+    caused = collections.Counter()
+
+    @classmethod
+    def setUpClass(cls):
+        cls.tf_messages = Inbox('/tf', TFMessage, transforms_stamp)
+        cls.log = Inbox('/rosout', Log)
+        cls.diagnostics = Inbox('/diagnostics', DiagnosticArray)
+        cls.cmd_vel_pub = rospy.Publisher('cmd_vel', TwistStamped, queue_size=100)
+        cls.tf_messages.wait_connected()
+        cls.diagnostics.wait_connected()
+        cls.connect()
+        wait_until(lambda: cls.cmd_vel_pub.get_num_connections() >= 2,
+                   'the node subscribing to cmd_vel')
+        # set_pose logs a line: once it is here, the node's log reaches the test.
+        cls.set_pose(*cls.INITIAL_POSE)
+        wait_until(lambda: any(m.name == NODE for m in cls.log.messages),
+                   "the node's log on /rosout")
+
+    # --- helpers ----------------------------------------------------------------------------
+
+    def next_ticks(self):
+        """Ticks a plausible next reading would have: a bad message carrying them would show
+        in the outputs if the node took it."""
+        return tuple(t + d for t, d in zip(self.feeder.ticks, (37, 41, 29, 49)))
+
+    def between(self):
+        """A stamp after the last reading and before the next one."""
+        return self.feeder.stamp + GRID
+
+    def publish(self, msg):
+        self.feeder.publisher.publish(msg)
+        return msg
+
+    def clean_then_faulty(self, steps, faults):
+        """Drives ``steps`` random readings from START_POSE, then the same ones from
+        START_POSE again with the messages ``faults(index)`` publishes before reading
+        ``index``. Asserts the faulty run's outputs equal the clean run's bit for bit and
+        SPEC's, and that the bad messages gave no output. Returns the bad messages."""
+        self.set_pose_and_wait(*START_POSE)
+        script = self.random_script(steps)
+        _, clean, _ = self.drive(script=script)
+        self.set_pose_and_wait(*START_POSE)
+        bad, expected = [], []
+        for index, step in enumerate(script):
+            bad += faults(index)
+            expected.append(self.drive_once(*step))
+        faulty = self.wait_outputs(expected)
+        for e, (odom_a, cmd_a, rpm_a), (odom_b, cmd_b, rpm_b) in zip(expected, clean, faulty):
+            self.assert_odometry(e, odom_b)
+            self.assert_twist_and_rpm(e, cmd_b, rpm_b)
+            self.assertEqual(odom_a.pose.pose, odom_b.pose.pose)
+            self.assertEqual(odom_a.twist.twist, odom_b.twist.twist)
+            self.assertEqual(cmd_a.twist, cmd_b.twist)
+        self.assert_no_output_at([m.header.stamp for m in bad if m.header.stamp not in
+                                  {e['stamp'] for e in expected}])
+        return bad
+
+    def wait_outputs(self, expected):
+        """(odom, cmd_vel, wheels_rpm) of each expected reading: exactly one each, in order."""
+        stamps = [e['stamp'] for e in expected]
+        outputs = []
+        for inbox in (self.odom, self.cmd_vel, self.rpm):
+            messages = inbox.wait_for_stamps(stamps)
+            self.assertEqual([m.header.stamp for m in messages], stamps,
+                             '%s: one message per valid reading, none for a bad one'
+                             % inbox.topic)
+            outputs.append(messages)
+        self.tf_messages.wait_for_stamps(stamps)
+        return list(zip(*outputs))
+
+    def assert_no_output_at(self, stamps):
+        """No odom, cmd_vel, TF or wheels_rpm at these stamps. Outputs keep the input order,
+        so once the readings after them are out, an output for them would be out too."""
+        stamps = set(stamps)
+        for inbox in (self.odom, self.cmd_vel, self.rpm, self.tf_messages):
+            found = [m for m in list(inbox.messages) if inbox.stamp_of(m) in stamps]
+            self.assertEqual(found, [], '%s has outputs for bad messages' % inbox.topic)
+
+    def log_mark(self):
+        return len(self.log)
+
+    def warnings(self, mark, text):
+        return [m for m in list(self.log.messages)[mark:]
+                if m.name == NODE and m.level == Log.WARN and text in m.msg]
+
+    def assert_warned(self, mark, text, flood_started=None):
+        """The node warned naming the problem; for a flood, at most one warning per
+        WARNING_PERIOD since it started (plus the first)."""
+        wait_until(lambda: self.warnings(mark, text), 'a warning saying "%s"' % text)
+        if flood_started is not None:
+            allowed = 1 + int((time.monotonic() - flood_started) / WARNING_PERIOD) + 1
+            self.assertLessEqual(len(self.warnings(mark, text)), allowed,
+                                 'a flood of bad messages flooded the log')
+
+    def reference_anchor(self, stamp, ticks):
+        """What the node does on a gap or an encoder jump: pose kept, zero twist, the new
+        reading as the tick baseline."""
+        self.reference.last_stamp, self.reference.last_ticks = stamp.to_sec(), ticks
+        return {'stamp': stamp, 'pose': self.reference.pose, 'twist': (0.0, 0.0, 0.0)}
+
+    # --- diagnostics, first: the node is clean until the faults start -------------------
+
+    def test_a_diagnostics_ok_on_clean_input(self):
+        self.drive(5)
+        mark = len(self.diagnostics)
+        ok = self.wait_for_status(mark, lambda s: s.level == DiagnosticStatus.OK)
+        values = {kv.key: kv.value for kv in ok.values}
+        self.assertIn('all input messages integrated', ok.message)
+        self.assertGreaterEqual(float(values['input rate (Hz)']), 0.0)
+        for key in ('input messages', 'odometry published', 'input backlog',
+                    'skipped: ' + NON_FINITE, 're-anchored: ' + GAP, 'cmd_vel rejected'):
+            self.assertIn(key, values)
+
+    def wait_for_status(self, mark, condition, what='a diagnostics status'):
+        def found():
+            for array in list(self.diagnostics.messages)[mark:]:
+                for status in array.status:
+                    if status.name.endswith('fw_omnidirectional_robot_node: odometry') \
+                            and condition(status):
+                        return status
+            return None
+        wait_until(lambda: found() is not None, what)
+        return found()
+
+    # --- the cases of the issue, in its order -------------------------------------------
+
+    def test_case01_wheels_by_name_in_any_order_with_extra_joints(self):
+        mark = self.log_mark()
+        order = ('rear_left', 'rear_right', 'front_right', 'front_left')
+        # An extra joint reading NaN is not a wheel reading: it changes nothing.
+        extra = (('lidar_tilt', math.nan, math.inf), ('arm', 3.0, -1.0))
+        self.set_pose_and_wait(*START_POSE)
+        script = self.random_script(10)
+        _, clean, _ = self.drive(script=script)
+        self.set_pose_and_wait(*START_POSE)
+        expected, other, _ = self.drive(script=script, order=order, extra_joints=extra)
+        for e, (odom_a, _, _), (odom_b, cmd_b, rpm_b) in zip(expected, clean, other):
+            self.assert_odometry(e, odom_b)
+            self.assert_twist_and_rpm(e, cmd_b, rpm_b)
+            self.assertEqual(odom_a.pose.pose, odom_b.pose.pose)
+        self.assertEqual([m for m in list(self.log.messages)[mark:]
+                          if m.name == NODE and m.level >= Log.WARN], [],
+                         'wheels in another order or extra joints are not a problem')
+
+    def test_case02_missing_wheel_or_lengths_that_differ(self):
+        mark = self.log_mark()
+        wheels = spec.WHEEL_JOINTS
+
+        def faults(index):
+            if index not in (2, 5):
+                return []
+            stamp, ticks = self.between(), self.next_ticks()
+            return [self.publish(m) for m in (
+                joint_state(stamp, wheels[:3], ticks[:3]),                        # no rear_right
+                joint_state(stamp, ('front_left', 'front_right', 'rear_left', 'rear_leftt'),
+                            ticks),                                              # misspelt
+                joint_state(stamp, wheels, ticks[:3]),                           # 4 names, 3 ticks
+                joint_state(stamp, wheels, ticks, (1.0, 2.0, 3.0)),              # 3 velocities
+                joint_state(stamp, wheels + ('arm',), ticks),                    # 5 names, 4 ticks
+                joint_state(stamp, [], []),                                      # empty
+            )]
+        bad = self.clean_then_faulty(8, faults)
+        self.caused[MISSING_WHEEL] += 6
+        self.caused[LENGTH_MISMATCH] += len(bad) - 6
+        self.assert_warned(mark, MISSING_WHEEL)
+        self.assert_warned(mark, LENGTH_MISMATCH)
+
+    def test_case03_empty_position_with_ticks_source_said_once(self):
+        mark = self.log_mark()
+        started = time.monotonic()
+
+        def faults(index):
+            if index != 3:
+                return []
+            stamp = self.between()
+            return [self.publish(joint_state(stamp + rospy.Duration(0, i), spec.WHEEL_JOINTS,
+                                             [], (120.0, 130.0, 140.0, 150.0)))
+                    for i in range(40)]
+        self.clean_then_faulty(6, faults)
+        self.caused[NO_POSITION] += 40
+        self.assert_warned(mark, NO_POSITION, flood_started=started)
+
+    def test_case04_non_finite_readings_do_not_poison_the_baseline(self):
+        mark = self.log_mark()
+        started = time.monotonic()
+
+        def faults(index):
+            if index not in (1, 4):
+                return []
+            stamp, ticks = self.between(), self.next_ticks()
+            messages = []
+            for wheel in range(4):
+                for value in (math.nan, math.inf, -math.inf):
+                    # One wheel bad, the other three plausible: a partial update of the
+                    # baseline would show in the next step.
+                    position = list(ticks)
+                    position[wheel] = value
+                    messages.append(joint_state(stamp, spec.WHEEL_JOINTS, position))
+                    velocity = [10.0] * 4
+                    velocity[wheel] = value
+                    messages.append(joint_state(stamp, spec.WHEEL_JOINTS, ticks, velocity))
+            flood = [joint_state(stamp + rospy.Duration(0, i), spec.WHEEL_JOINTS,
+                                 [math.nan] * 4) for i in range(1, 51)]
+            return [self.publish(m) for m in messages + flood]
+        bad = self.clean_then_faulty(7, faults)
+        self.caused[NON_FINITE] += len(bad)
+        self.assert_warned(mark, NON_FINITE, flood_started=started)
+
+    def test_case05_repeated_and_older_stamps(self):
+        mark = self.log_mark()
+
+        def faults(index):
+            if index not in (2, 4):
+                return []
+            last = self.feeder.stamp
+            ticks = self.next_ticks()
+            return [self.publish(m) for m in (
+                joint_state(last, spec.WHEEL_JOINTS, self.feeder.ticks),   # a duplicate
+                joint_state(last, spec.WHEEL_JOINTS, ticks),               # dt = 0, moved
+                joint_state(last - rospy.Duration(0, 10 ** 7), spec.WHEEL_JOINTS, ticks),
+                joint_state(last - rospy.Duration(0, 9 * 10 ** 8), spec.WHEEL_JOINTS, ticks),
+            )]
+        self.clean_then_faulty(6, faults)
+        self.caused[REPEATED_STAMP] += 4
+        self.caused[OLD_STAMP] += 4
+        self.assert_warned(mark, REPEATED_STAMP)
+        self.assert_warned(mark, OLD_STAMP)
+
+    def test_case06_bag_loop_jumps_back_in_time_and_resets(self):
+        """rosbag play -l: the same readings again, stamps and ticks included. Each pass
+        starts from the initial pose, re-anchored; the second gives what the first gave."""
+        mark = self.log_mark()
+        script = self.random_script(80)  # > 1.4 s (~time_jump_threshold 1 s) of readings
+        span = sum(dt for _, dt in script)
+        passes = []
+        for back in (-2.0, -span):
+            # The first reading of a pass: back in time, and (second pass) back to the
+            # first pass's ticks, as a looped bag would be.
+            deltas = consistent_tick_deltas(self.rng) if not passes else tuple(
+                -sum(d[k] for d, _ in script) for k in range(4))
+            count = len(self.odom)
+            type(self).reference = spec.ReferenceOdometry(self.ROBOT, self.METHOD,
+                                                          self.INITIAL_POSE, self.SOURCE)
+            expected = [self.drive_once(deltas, back)]
+            expected += [self.drive_once(*step) for step in script]
+            received = [inbox.wait_for_count(count + len(expected))[count:]
+                        for inbox in (self.odom, self.cmd_vel, self.rpm)]
+            self.assertEqual([m.header.stamp for m in received[0]],
+                             [e['stamp'] for e in expected])
+            for e, odom, cmd_vel, rpm in zip(expected, *received):
+                self.assert_odometry(e, odom)
+                self.assert_twist_and_rpm(e, cmd_vel, rpm)
+            passes.append(received[0])
+        for first, second in zip(*passes):
+            self.assertEqual(first.header.stamp, second.header.stamp)
+            self.assertEqual(first.pose.pose, second.pose.pose)
+            self.assertEqual(first.twist.twist, second.twist.twist)
+        self.assertEqual(pose_of(passes[0][0])[:2], self.INITIAL_POSE[:2])
+        self.caused['re-anchored: ' + TIME_JUMP_RESET] += 2
+        self.assert_warned(mark, TIME_JUMP_RESET)
+
+    def test_case07_gap_and_encoder_jump_are_not_motion(self):
+        mark = self.log_mark()
+        self.set_pose_and_wait(*START_POSE)
+        expected = [self.drive_once(*step) for step in self.random_script(3)]
+        # A gap of 1.5 s (> max_dt 1.0) with the wheels turning meanwhile.
+        stamp, ticks, _ = self.feeder.send((900, 950, 880, 970), 768 / 512.0)
+        expected.append(self.reference_anchor(self.feeder.stamp, ticks))
+        expected += [self.drive_once(*step) for step in self.random_script(3)]
+        # An encoder counter reset on every wheel, then a glitch on one.
+        for jump in ((-10231, 3350, -877, -40112), (0, 0, 60000, 0)):
+            stamp, ticks, _ = self.feeder.send(jump, 12 / 512.0)
+            expected.append(self.reference_anchor(self.feeder.stamp, ticks))
+            expected += [self.drive_once(*step) for step in self.random_script(3)]
+        outputs = self.wait_outputs(expected)
+        for e, (odom, cmd_vel, rpm) in zip(expected, outputs):
+            self.assert_odometry(e, odom)
+            self.assert_twist_and_rpm(e, cmd_vel, rpm)
+        self.caused['re-anchored: ' + GAP] += 1
+        self.caused['re-anchored: ' + WHEEL_SPEED_LIMIT] += 2
+        self.assert_warned(mark, GAP)
+        self.assert_warned(mark, WHEEL_SPEED_LIMIT)
+
+    def test_case08_zero_stamp_is_skipped(self):
+        mark = self.log_mark()
+
+        def faults(index):
+            if index != 2:
+                return []
+            return [self.publish(joint_state(rospy.Time(0), spec.WHEEL_JOINTS,
+                                             self.next_ticks()))]
+        self.clean_then_faulty(5, faults)
+        self.caused[ZERO_STAMP] += 1
+        self.assert_warned(mark, ZERO_STAMP)
+
+    def test_case09_non_finite_cmd_vel_gives_no_wheels_rpm(self):
+        mark = self.log_mark()
+        commands = [(0.2, 0.1, 0.3), (math.nan, 0.0, 0.0), (0.0, math.inf, 0.0),
+                    (0.0, 0.0, -math.inf), (math.nan, math.nan, math.nan), (-0.3, 0.25, -0.5)]
+        stamps = []
+        for i, (vx, vy, omega) in enumerate(commands):
+            msg = TwistStamped()
+            msg.header.stamp = rospy.Time(2000 + i, 125)  # apart from the wheel stamps
+            msg.twist.linear.x, msg.twist.linear.y, msg.twist.angular.z = vx, vy, omega
+            self.cmd_vel_pub.publish(msg)
+            stamps.append(msg.header.stamp)
+        valid = [stamps[0], stamps[-1]]
+        received = self.rpm.wait_for_stamps(valid)
+        self.assertEqual([m.header.stamp for m in received], valid,
+                         'wheels_rpm for the finite commands only')
+        self.cmd_vel.wait_for_stamps(stamps)  # our own, looped back
+        self.assert_wheel_speeds(commands[0], received[0])
+        self.assert_wheel_speeds(commands[-1], received[1])
+        self.caused['cmd_vel rejected'] += 4
+        self.assert_warned(mark, CMD_VEL_REJECTED)
+
+    def test_case10_set_pose_refuses_non_finite(self):
+        mark = self.log_mark()
+
+        def faults(index):
+            if index != 2:
+                return []
+            for request in ((math.nan, 0.0, 0.0), (0.0, math.inf, 0.0),
+                            (0.0, 0.0, -math.inf), (math.inf, math.nan, math.inf)):
+                response = self.set_pose(*request).response
+                self.assertIn('refused', response)
+                self.assertNotEqual(response, SET_POSE_TEXT)
+            return []
+        self.clean_then_faulty(5, faults)
+        self.assert_warned(mark, SET_POSE_REFUSED)
+
+    def test_case10_set_pose_hammered_while_readings_stream(self):
+        """set_pose from another thread, as fast as the service goes, while readings stream:
+        every odom pose is either a pose that was set or one step of SPEC's integration
+        from the odom pose before it; never a mix."""
+        self.set_pose_and_wait(*START_POSE)
+        count = len(self.odom)
+        last_reading = self.feeder.stamp
+        requested, errors = set(), []
+        streaming = threading.Event()
+        streaming.set()
+
+        def hammer():
+            k = 0
+            while streaming.is_set():
+                k += 1
+                pose = (1.0 + k, -2.0 * k, 0.01 * k)
+                requested.add((pose[0], pose[1], round(spec.wrap(pose[2]), 9)))
+                response = self.set_pose(*pose).response
+                if response != SET_POSE_TEXT:
+                    errors.append(response)
+
+        expected = []
+        thread = threading.Thread(target=hammer)
+        thread.start()
+        try:
+            for step in self.random_script(600):
+                expected.append(self.drive_once(*step))
+                if len(expected) % 20 == 0:
+                    time.sleep(0.002)  # a service call gets a chance between readings
+        finally:
+            streaming.clear()
+            thread.join(TIMEOUT)
+        self.assertEqual(errors, [])
+        # Readings wait in the node's input queue, and a set_pose takes effect between two
+        # of them as they are processed: wait for all of them to be out, then a last
+        # set_pose; once its output is in, every earlier one is (outputs keep order).
+        stamps = {e['stamp'] for e in expected}
+        wait_until(lambda: stamps <= {m.header.stamp for m in list(self.odom.messages)},
+                   'odom for every reading')
+        final_pose = (-5.0, 7.0, 1.0)
+        self.assertEqual(self.set_pose(*final_pose).response, SET_POSE_TEXT)
+        self.reference.pose = final_pose
+
+        def final_index():
+            for index, odom in enumerate(list(self.odom.messages)[count:]):
+                if pose_of(odom)[:2] == final_pose[:2]:
+                    return count + index
+            return None
+        wait_until(lambda: final_index() is not None, 'the last set_pose on odom')
+        by_stamp = {e['stamp']: e for e in expected}
+        previous_pose = START_POSE
+        resets = readings = 0
+        for odom in list(self.odom.messages)[count:final_index()]:
+            pose = pose_of(odom)
+            e = by_stamp.get(odom.header.stamp)
+            if e is not None:
+                for got, want in zip(twist_of(odom), e['twist']):
+                    self.assertAlmostEqual(got, want, delta=TOLERANCE)
+                want = spec.step(self.METHOD, previous_pose, e['twist'],
+                                 (odom.header.stamp - last_reading).to_sec())
+                for got, value in zip(pose, want):
+                    self.assertLess(abs(spec.wrap(got - value)), TOLERANCE,
+                                    'odom at %s is not one step from the pose before it'
+                                    % odom.header.stamp)
+                last_reading = odom.header.stamp
+                readings += 1
+            else:
+                self.assertEqual(twist_of(odom), (0.0, 0.0, 0.0))
+                self.assertIn((pose[0], pose[1], round(spec.wrap(pose[2]), 9)), requested,
+                              'a set_pose output that is not a pose that was set')
+                resets += 1
+            previous_pose = pose
+        self.assertEqual(readings, len(expected))
+        self.assertGreater(resets, 3, 'set_pose calls landed among the readings')
+
+    def test_case11_dynamic_reconfigure_limits_hold(self):
+        client = dynamic_reconfigure.client.Client(NODE, timeout=TIMEOUT)
+        set_parameters = rospy.ServiceProxy(NODE + '/set_parameters', Reconfigure)
+        mark = self.log_mark()
+
+        def method_in_use():
+            return client.get_configuration(TIMEOUT)['odometry_integration_type']
+        try:
+            # Out of range: the server clamps to the cfg's limits (0 Euler .. 2 Exact).
+            subprocess.run(['rosrun', 'dynamic_reconfigure', 'dynparam', 'set', NODE,
+                            'odometry_integration_type', '7'], check=True, timeout=TIMEOUT)
+            self.assertEqual(method_in_use(), 2)
+            self.reference.method = spec.EXACT
+            self.check_outputs(8)
+            self.assertEqual(client.update_configuration(
+                {'odometry_integration_type': -4})['odometry_integration_type'], 0)
+            self.reference.method = spec.EULER
+            self.check_outputs(8)
+            # Not a name or number of the enum: dynparam refuses it (saying so; its exit
+            # status is 0 regardless), nothing changes.
+            result = subprocess.run(['rosrun', 'dynamic_reconfigure', 'dynparam', 'set', NODE,
+                                     'odometry_integration_type', 'Bogus'],
+                                    stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                                    universal_newlines=True, timeout=TIMEOUT)
+            self.assertIn("can't set parameter", result.stdout)
+            self.assertEqual(method_in_use(), 0)
+            # Within the range but not a value of the enum, sent past the client's checks:
+            # the node refuses it and keeps the method in use.
+            request = Config(doubles=[DoubleParameter('odometry_integration_type', 1.5)])
+            answer = set_parameters(request).config
+            self.assertEqual([p.value for p in answer.ints
+                              if p.name == 'odometry_integration_type'], [0])
+            self.assert_warned(mark, 'dynamic reconfigure refused')
+            self.check_outputs(8)
+            self.assertIn(rospy.get_param(NODE + '/odometry_integration_type'), (0, 1, 2))
+        finally:
+            client.update_configuration({'odometry_integration_type': 0})
+            self.reference.method = spec.EULER
+
+    def check_outputs(self, steps):
+        expected, outputs, _ = self.drive(steps)
+        for e, (odom, cmd_vel, rpm) in zip(expected, outputs):
+            self.assert_odometry(e, odom)
+            self.assert_twist_and_rpm(e, cmd_vel, rpm)
+
+    # --- conformance over everything the node published --------------------------------
+
+    def test_y_conformance_odom_continuous(self):
+        """Without set_pose or a time jump, each odom pose is one integration step from the
+        one before (positions move at most |v| * dt)."""
+        self.drive(3)
+        expected, outputs, _ = self.drive(80)
+        previous = pose_of(outputs[0][0])
+        for e, (odom, _, _) in zip(expected[1:], outputs[1:]):
+            pose = pose_of(odom)
+            speed = math.hypot(*twist_of(odom)[:2])
+            self.assertLessEqual(math.dist(pose[:2], previous[:2]), speed * e['dt'] + 1e-12)
+            want = spec.step(self.METHOD, previous, twist_of(odom), e['dt'])
+            self.assertLess(math.dist(pose[:2], want[:2]), TOLERANCE)
+            previous = pose
+
+    def test_z_conformance_of_every_output(self):
+        self.drive(3)
+        odoms = list(self.odom.messages)
+        self.assertGreater(len(odoms), 500)
+        for odom in odoms:
+            x, y, theta = pose_of(odom)
+            q = odom.pose.pose.orientation
+            self.assertTrue(finite(x, y, theta, *twist_of(odom), *odom.pose.covariance,
+                                   *odom.twist.covariance), odom)
+            self.assertAlmostEqual(q.x ** 2 + q.y ** 2 + q.z ** 2 + q.w ** 2, 1.0, delta=1e-12)
+        for msg in self.cmd_vel.messages:
+            if msg.header.stamp.secs > 3000:  # the node's own (the test's were 2000 + i)
+                t = msg.twist
+                self.assertTrue(finite(t.linear.x, t.linear.y, t.angular.z))
+        for msg in self.rpm.messages:
+            self.assertTrue(finite(msg.rpm_fl, msg.rpm_fr, msg.rpm_rl, msg.rpm_rr), msg)
+        # Covariances: the defaults of the launch file, realistic: small for x, y and yaw,
+        # large (unknown, not 1e308) for z, roll and pitch, nothing off the diagonal.
+        for matrix in (odoms[-1].pose.covariance, odoms[-1].twist.covariance):
+            diagonal = [matrix[7 * i] for i in range(6)]
+            self.assertEqual(sum(abs(v) for v in matrix) - sum(diagonal), 0.0)
+            for i in (0, 1, 5):
+                self.assertTrue(0.0 < diagonal[i] <= 1.0, diagonal)
+            for i in (2, 3, 4):
+                self.assertTrue(1e3 <= diagonal[i] <= 1e9, diagonal)
+        # TF: one odom -> base_link per message, finite, normalised, and never a stamp
+        # twice in a row of time; time goes back only where the test made it (case 06).
+        backwards = 0
+        seen = set()
+        last = None
+        for msg in list(self.tf_messages.messages):
+            for t in msg.transforms:
+                if t.child_frame_id != 'base_link':
+                    continue
+                r, p = t.transform.rotation, t.transform.translation
+                self.assertTrue(finite(p.x, p.y, r.z, r.w))
+                self.assertAlmostEqual(r.x ** 2 + r.y ** 2 + r.z ** 2 + r.w ** 2, 1.0,
+                                       delta=1e-12)
+                if last is not None and t.header.stamp < last:
+                    backwards += 1
+                    seen = set()
+                self.assertNotIn(t.header.stamp, seen, 'two transforms at %s' % t.header.stamp)
+                seen.add(t.header.stamp)
+                last = t.header.stamp
+        self.assertGreaterEqual(backwards, 2, 'time went back in test_case06')
+
+    def test_zz_diagnostics_count_every_problem(self):
+        """After the faults: WARN while they came, the counts of each, then OK again."""
+        self.drive(2)
+        mark = len(self.diagnostics)
+
+        def counts_match(status):
+            values = {kv.key: kv.value for kv in status.values}
+            for what, count in self.caused.items():
+                key = what if what.startswith(('re-anchored', 'cmd_vel')) else 'skipped: ' + what
+                if values.get(key) != str(count):
+                    return False
+            return True
+        status = self.wait_for_status(mark, counts_match, 'diagnostics counting %s'
+                                      % dict(self.caused))
+        values = {kv.key: kv.value for kv in status.values}
+        self.assertEqual(int(values['input messages']),
+                         self.feeder.sent + sum(n for what, n in self.caused.items()
+                                                if not what.startswith(('re-anchored',
+                                                                        'cmd_vel'))))
+        # A fault now: WARN naming it; then clean readings only: OK again.
+        mark = len(self.diagnostics)
+        self.publish(joint_state(rospy.Time(0), spec.WHEEL_JOINTS, self.next_ticks()))
+        warn = self.wait_for_status(mark, lambda s: s.level == DiagnosticStatus.WARN)
+        self.assertIn('skipped, re-anchored or dropped', warn.message)
+        mark = len(self.diagnostics)
+        self.drive(3)
+        self.wait_for_status(mark, lambda s: s.level == DiagnosticStatus.OK)
+
+
+if __name__ == '__main__':
+    rospy.init_node('test_faults')
+    rostest.rosrun('project1', 'faults', FaultsTest)

@@ -22,166 +22,33 @@ import time
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), '..'))
 
 import dynamic_reconfigure.client  # noqa: E402
-from dynamic_reconfigure.msg import Config, DoubleParameter  # noqa: E402
-from dynamic_reconfigure.srv import Reconfigure  # noqa: E402
 import rospy  # noqa: E402
 import rostest  # noqa: E402
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402
+from diagnostic_msgs.msg import DiagnosticStatus  # noqa: E402
+from dynamic_reconfigure.msg import Config, DoubleParameter  # noqa: E402
+from dynamic_reconfigure.srv import Reconfigure  # noqa: E402
 from geometry_msgs.msg import TwistStamped  # noqa: E402
 from rosgraph_msgs.msg import Log  # noqa: E402
-from sensor_msgs.msg import JointState  # noqa: E402
-from tf2_msgs.msg import TFMessage  # noqa: E402
 
 from testsupport import spec_reference as spec  # noqa: E402
-from testsupport.odometry_case import SET_POSE_TEXT, TOLERANCE, OdometryNodeCase, \
-    consistent_tick_deltas  # noqa: E402
-from testsupport.ros_harness import NODE, TIMEOUT, Inbox, WheelFeeder, transforms_stamp, \
-    wait_until  # noqa: E402
-
-GRID = rospy.Duration(0, WheelFeeder.GRID_NSECS)  # 1/512 s: below any step of random_script
-WARNING_PERIOD = 5.0  # the node's default ~warning_period
-START_POSE = (0.3, -0.2, 0.4)
-
-# The node's words for each problem (project1.odometry Skip and Event, the node's warnings):
-# the test checks that the log says them.
-MISSING_WHEEL = 'a wheel joint is missing from name'
-LENGTH_MISMATCH = 'name, position and velocity have different lengths'
-NO_POSITION = 'position is empty but the velocity source is ticks'
-NON_FINITE = 'a wheel reading is NaN or infinite'
-ZERO_STAMP = 'the header stamp is zero'
-REPEATED_STAMP = 'the stamp repeats the previous one (dt = 0)'
-OLD_STAMP = 'the stamp is older than the previous one'
-TIME_JUMP_RESET = 'time jumped backwards: tick baseline re-anchored and pose reset'
-GAP = 'gap between messages over max_dt: not integrated, re-anchored'
-WHEEL_SPEED_LIMIT = 'wheel speed over max_wheel_speed (encoder jump?): not integrated, ' \
-    're-anchored'
-CMD_VEL_REJECTED = 'cmd_vel ignored: a velocity is NaN or infinite'
-SET_POSE_REFUSED = 'set_pose refused'
+from testsupport.fault_case import CMD_VEL_REJECTED, GAP, LENGTH_MISMATCH, MISSING_WHEEL, \
+    NO_POSITION, NON_FINITE, OLD_STAMP, REPEATED_STAMP, SET_POSE_REFUSED, START_POSE, \
+    TIME_JUMP_RESET, WHEEL_SPEED_LIMIT, ZERO_STAMP, FaultCase, finite, joint_state, \
+    pose_of, twist_of  # noqa: E402
+from testsupport.odometry_case import SET_POSE_TEXT, TOLERANCE  # noqa: E402
+from testsupport.ros_harness import NODE, TIMEOUT, wait_until  # noqa: E402
 
 
-def joint_state(stamp, names, position, velocity=()):
-    msg = JointState()
-    msg.header.stamp = stamp
-    msg.header.frame_id = 'base_link'
-    msg.name, msg.position, msg.velocity = list(names), list(position), list(velocity)
-    return msg
-
-
-def pose_of(odom):
-    p, q = odom.pose.pose.position, odom.pose.pose.orientation
-    return p.x, p.y, 2.0 * math.atan2(q.z, q.w)
-
-
-def twist_of(odom):
-    t = odom.twist.twist
-    return t.linear.x, t.linear.y, t.angular.z
-
-
-def finite(*values):
-    return all(math.isfinite(v) for v in values)
-
-
-class FaultsTest(OdometryNodeCase):
+class FaultsTest(FaultCase):
     # Problems this test caused, by the node's word for them: /diagnostics must count them.
     caused = collections.Counter()
 
     @classmethod
     def setUpClass(cls):
-        cls.tf_messages = Inbox('/tf', TFMessage, transforms_stamp)
-        cls.log = Inbox('/rosout', Log)
-        cls.diagnostics = Inbox('/diagnostics', DiagnosticArray)
         cls.cmd_vel_pub = rospy.Publisher('cmd_vel', TwistStamped, queue_size=100)
-        cls.tf_messages.wait_connected()
-        cls.diagnostics.wait_connected()
-        cls.connect()
+        super().setUpClass()
         wait_until(lambda: cls.cmd_vel_pub.get_num_connections() >= 2,
                    'the node subscribing to cmd_vel')
-        # set_pose logs a line: once it is here, the node's log reaches the test.
-        cls.set_pose(*cls.INITIAL_POSE)
-        wait_until(lambda: any(m.name == NODE for m in cls.log.messages),
-                   "the node's log on /rosout")
-
-    # --- helpers ----------------------------------------------------------------------------
-
-    def next_ticks(self):
-        """Ticks a plausible next reading would have: a bad message carrying them would show
-        in the outputs if the node took it."""
-        return tuple(t + d for t, d in zip(self.feeder.ticks, (37, 41, 29, 49)))
-
-    def between(self):
-        """A stamp after the last reading and before the next one."""
-        return self.feeder.stamp + GRID
-
-    def publish(self, msg):
-        self.feeder.publisher.publish(msg)
-        return msg
-
-    def clean_then_faulty(self, steps, faults):
-        """Drives ``steps`` random readings from START_POSE, then the same ones from
-        START_POSE again with the messages ``faults(index)`` publishes before reading
-        ``index``. Asserts the faulty run's outputs equal the clean run's bit for bit and
-        SPEC's, and that the bad messages gave no output. Returns the bad messages."""
-        self.set_pose_and_wait(*START_POSE)
-        script = self.random_script(steps)
-        _, clean, _ = self.drive(script=script)
-        self.set_pose_and_wait(*START_POSE)
-        bad, expected = [], []
-        for index, step in enumerate(script):
-            bad += faults(index)
-            expected.append(self.drive_once(*step))
-        faulty = self.wait_outputs(expected)
-        for e, (odom_a, cmd_a, rpm_a), (odom_b, cmd_b, rpm_b) in zip(expected, clean, faulty):
-            self.assert_odometry(e, odom_b)
-            self.assert_twist_and_rpm(e, cmd_b, rpm_b)
-            self.assertEqual(odom_a.pose.pose, odom_b.pose.pose)
-            self.assertEqual(odom_a.twist.twist, odom_b.twist.twist)
-            self.assertEqual(cmd_a.twist, cmd_b.twist)
-        self.assert_no_output_at([m.header.stamp for m in bad if m.header.stamp not in
-                                  {e['stamp'] for e in expected}])
-        return bad
-
-    def wait_outputs(self, expected):
-        """(odom, cmd_vel, wheels_rpm) of each expected reading: exactly one each, in order."""
-        stamps = [e['stamp'] for e in expected]
-        outputs = []
-        for inbox in (self.odom, self.cmd_vel, self.rpm):
-            messages = inbox.wait_for_stamps(stamps)
-            self.assertEqual([m.header.stamp for m in messages], stamps,
-                             '%s: one message per valid reading, none for a bad one'
-                             % inbox.topic)
-            outputs.append(messages)
-        self.tf_messages.wait_for_stamps(stamps)
-        return list(zip(*outputs))
-
-    def assert_no_output_at(self, stamps):
-        """No odom, cmd_vel, TF or wheels_rpm at these stamps. Outputs keep the input order,
-        so once the readings after them are out, an output for them would be out too."""
-        stamps = set(stamps)
-        for inbox in (self.odom, self.cmd_vel, self.rpm, self.tf_messages):
-            found = [m for m in list(inbox.messages) if inbox.stamp_of(m) in stamps]
-            self.assertEqual(found, [], '%s has outputs for bad messages' % inbox.topic)
-
-    def log_mark(self):
-        return len(self.log)
-
-    def warnings(self, mark, text):
-        return [m for m in list(self.log.messages)[mark:]
-                if m.name == NODE and m.level == Log.WARN and text in m.msg]
-
-    def assert_warned(self, mark, text, flood_started=None):
-        """The node warned naming the problem; for a flood, at most one warning per
-        WARNING_PERIOD since it started (plus the first)."""
-        wait_until(lambda: self.warnings(mark, text), 'a warning saying "%s"' % text)
-        if flood_started is not None:
-            allowed = 1 + int((time.monotonic() - flood_started) / WARNING_PERIOD) + 1
-            self.assertLessEqual(len(self.warnings(mark, text)), allowed,
-                                 'a flood of bad messages flooded the log')
-
-    def reference_anchor(self, stamp, ticks):
-        """What the node does on a gap or an encoder jump: pose kept, zero twist, the new
-        reading as the tick baseline."""
-        self.reference.last_stamp, self.reference.last_ticks = stamp.to_sec(), ticks
-        return {'stamp': stamp, 'pose': self.reference.pose, 'twist': (0.0, 0.0, 0.0)}
 
     # --- diagnostics, first: the node is clean until the faults start -------------------
 
@@ -195,17 +62,6 @@ class FaultsTest(OdometryNodeCase):
         for key in ('input messages', 'odometry published', 'input backlog',
                     'skipped: ' + NON_FINITE, 're-anchored: ' + GAP, 'cmd_vel rejected'):
             self.assertIn(key, values)
-
-    def wait_for_status(self, mark, condition, what='a diagnostics status'):
-        def found():
-            for array in list(self.diagnostics.messages)[mark:]:
-                for status in array.status:
-                    if status.name.endswith('fw_omnidirectional_robot_node: odometry') \
-                            and condition(status):
-                        return status
-            return None
-        wait_until(lambda: found() is not None, what)
-        return found()
 
     # --- the cases of the issue, in its order -------------------------------------------
 
@@ -312,35 +168,15 @@ class FaultsTest(OdometryNodeCase):
         self.assert_warned(mark, OLD_STAMP)
 
     def test_case06_bag_loop_jumps_back_in_time_and_resets(self):
-        """rosbag play -l: the same readings again, stamps and ticks included. Each pass
-        starts from the initial pose, re-anchored; the second gives what the first gave."""
+        """rosbag play -l: each pass starts from the initial pose, re-anchored
+        (~reset_on_time_jump, on by default); the second gives what the first gave."""
         mark = self.log_mark()
-        script = self.random_script(80)  # > 1.4 s (~time_jump_threshold 1 s) of readings
-        span = sum(dt for _, dt in script)
-        passes = []
-        for back in (-2.0, -span):
-            # The first reading of a pass: back in time, and (second pass) back to the
-            # first pass's ticks, as a looped bag would be.
-            deltas = consistent_tick_deltas(self.rng) if not passes else tuple(
-                -sum(d[k] for d, _ in script) for k in range(4))
-            count = len(self.odom)
-            type(self).reference = spec.ReferenceOdometry(self.ROBOT, self.METHOD,
-                                                          self.INITIAL_POSE, self.SOURCE)
-            expected = [self.drive_once(deltas, back)]
-            expected += [self.drive_once(*step) for step in script]
-            received = [inbox.wait_for_count(count + len(expected))[count:]
-                        for inbox in (self.odom, self.cmd_vel, self.rpm)]
-            self.assertEqual([m.header.stamp for m in received[0]],
-                             [e['stamp'] for e in expected])
-            for e, odom, cmd_vel, rpm in zip(expected, *received):
-                self.assert_odometry(e, odom)
-                self.assert_twist_and_rpm(e, cmd_vel, rpm)
-            passes.append(received[0])
+        passes = self.play_looped(80, reset=True)
         for first, second in zip(*passes):
             self.assertEqual(first.header.stamp, second.header.stamp)
             self.assertEqual(first.pose.pose, second.pose.pose)
             self.assertEqual(first.twist.twist, second.twist.twist)
-        self.assertEqual(pose_of(passes[0][0])[:2], self.INITIAL_POSE[:2])
+        self.assertEqual(pose_of(passes[1][0])[:2], self.INITIAL_POSE[:2])
         self.caused['re-anchored: ' + TIME_JUMP_RESET] += 2
         self.assert_warned(mark, TIME_JUMP_RESET)
 
@@ -527,12 +363,6 @@ class FaultsTest(OdometryNodeCase):
         finally:
             client.update_configuration({'odometry_integration_type': 0})
             self.reference.method = spec.EULER
-
-    def check_outputs(self, steps):
-        expected, outputs, _ = self.drive(steps)
-        for e, (odom, cmd_vel, rpm) in zip(expected, outputs):
-            self.assert_odometry(e, odom)
-            self.assert_twist_and_rpm(e, cmd_vel, rpm)
 
     # --- conformance over everything the node published --------------------------------
 

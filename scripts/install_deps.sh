@@ -15,10 +15,11 @@ DEBIAN_PACKAGES=(
   libstd-msgs-dev libgeometry-msgs-dev libnav-msgs-dev libsensor-msgs-dev
   python3-std-msgs python3-std-srvs python3-geometry-msgs python3-nav-msgs python3-sensor-msgs python3-diagnostic-msgs
   python3-numpy python3-scipy python3-matplotlib python3-yaml python3-pytest python3-hypothesis
+  python3-venv
 )
 NOETIC_PACKAGES=(
   build-essential python3-numpy python3-scipy python3-matplotlib python3-yaml python3-pytest
-  python3-hypothesis ros-noetic-ros-base ros-noetic-rostest ros-noetic-dynamic-reconfigure
+  python3-hypothesis python3-venv ros-noetic-ros-base ros-noetic-rostest ros-noetic-dynamic-reconfigure
   ros-noetic-tf2-ros ros-noetic-nav-msgs ros-noetic-sensor-msgs ros-noetic-diagnostic-msgs
   ros-noetic-message-filters ros-noetic-rosbag
 )

@@ -23,6 +23,10 @@ run_suite() {
 }
 
 rm -rf "$top/build/test_results/unit"
+bash scripts/install_evo.sh
+if [ -z "${EVO_APE:-}" ] && [ -x "$top/build/evo-venv/bin/evo_ape" ]; then
+  export EVO_APE="$top/build/evo-venv/bin/evo_ape"
+fi
 if [ "$what" = all ] || [ "$what" = unit ]; then
   run_suite "unit tests (pytest)" /usr/bin/python3 -m pytest -q -p no:cacheprovider \
     --junitxml="$top/build/test_results/unit/pytest.xml" tests/unit

@@ -32,9 +32,9 @@ from rosgraph_msgs.msg import Log  # noqa: E402
 
 from testsupport import spec_reference as spec  # noqa: E402
 from testsupport.fault_case import CMD_VEL_REJECTED, GAP, LENGTH_MISMATCH, MISSING_WHEEL, \
-    NO_POSITION, NON_FINITE, OLD_STAMP, REPEATED_STAMP, SET_POSE_REFUSED, START_POSE, \
-    TIME_JUMP_RESET, WHEEL_SPEED_LIMIT, ZERO_STAMP, FaultCase, finite, joint_state, \
-    pose_of, twist_of  # noqa: E402
+    NO_POSITION, NON_FINITE, NOT_A_JOINT_STATE, OLD_STAMP, REPEATED_STAMP, SET_POSE_REFUSED, \
+    START_POSE, TIME_JUMP_RESET, WHEEL_SPEED_LIMIT, ZERO_STAMP, FaultCase, finite, \
+    joint_state, pose_of, twist_of  # noqa: E402
 from testsupport.odometry_case import SET_POSE_TEXT, TOLERANCE  # noqa: E402
 from testsupport.ros_harness import NODE, TIMEOUT, wait_until  # noqa: E402
 
@@ -105,6 +105,16 @@ class FaultsTest(FaultCase):
         self.caused[LENGTH_MISMATCH] += len(bad) - 6
         self.assert_warned(mark, MISSING_WHEEL)
         self.assert_warned(mark, LENGTH_MISMATCH)
+
+    def test_case02_another_message_type_on_wheel_states(self):
+        mark = self.log_mark()
+        self.check_outputs(3)
+        subprocess.run(['rostopic', 'pub', '-1', '/wheel_states', 'std_msgs/String',
+                        'data: not wheels'], check=True, timeout=TIMEOUT,
+                       stdout=subprocess.DEVNULL)
+        self.assert_warned(mark, 'not a sensor_msgs/JointState')
+        self.caused[NOT_A_JOINT_STATE] += 1
+        self.check_outputs(3)
 
     def test_case03_empty_position_with_ticks_source_said_once(self):
         mark = self.log_mark()

@@ -4,13 +4,14 @@
 is not up yet, except that with private parameters on the command line (``_name:=value``)
 it tries to upload them at once and dies with a traceback.
 
-rospy registers a node's topics and services once. When the master restarts under a running node the new master
-knows nothing of it: no publisher finds its subscriptions, no client its services, and
-rospy says nothing. ``MasterWatch`` asks the master every ``period`` seconds whether it
-knows this node; when the master is back without it, it registers every publisher,
-subscriber and service again through rospy's own registration manager (which also connects
-the subscribers to the publishers the master names), so the node carries on with its state.
-If that is impossible it shuts the node down with a message saying why, for ``respawn``.
+rospy registers a node's topics and services once. When the master restarts under a
+running node, the new master knows nothing of it: no publisher finds its subscriptions, no
+client its services, and rospy says nothing. ``MasterWatch`` asks the master every
+``period`` seconds whether it knows this node; when the master is back without it, it
+registers every publisher, subscriber and service again through rospy's own registration
+manager (which also connects the subscribers to the publishers the master names), so the
+node carries on with its state. If that is impossible it shuts the node down with a message
+saying why, for ``respawn``.
 """
 
 import socket

@@ -10,6 +10,7 @@ import queue
 import threading
 import time
 
+import genpy
 import rospy
 import tf2_ros
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -38,6 +39,8 @@ SET_POSE_RESPONSE = 'a new pose has been set'
 # Messages per subscriber connection: a bag played at 200x makes a backlog of thousands,
 # and dropping any of them is what this node must not do (a full queue is a few tens of MB).
 PUBLISHER_QUEUE = 100000
+JOINT_STATE_MD5 = JointState._md5sum
+PACING_SLEEP = 0.005  # s: the work thread sleeps when this far ahead of ~max_rate
 
 
 class ConfigError(ValueError):
@@ -120,11 +123,22 @@ class OdometryNode:
         self._input_limit = _float_param('~input_queue_size', 100000)
         if self._input_limit < 1:
             raise ConfigError('~input_queue_size must be at least 1, got %r' % self._input_limit)
+        # Updates per second at most: a backlog (a bag played at 100x) goes out at this
+        # pace, which subscribers such as rosbag record (a queue of 100 per topic) keep up
+        # with, instead of in bursts they drop; 2000/s is 40 times the wheels' 49 Hz.
+        self._max_rate = _float_param('~max_rate', 2000.0)
+        if self._max_rate < 0:
+            raise ConfigError('~max_rate must be 0 (no limit) or positive, got %r'
+                              % self._max_rate)
         self._input = queue.SimpleQueue()
         self._input_dropped = 0
+        self._malformed = 0
         threading.Thread(target=self._work, name='odometry', daemon=True).start()
-        self._wheel_sub = rospy.Subscriber('wheel_states', JointState, self._queue_wheel_states,
-                                           queue_size=None, tcp_nodelay=True)
+        # Raw messages (rospy.AnyMsg): the socket thread does not even deserialise them,
+        # the work thread does, after checking the type.
+        self._wheel_sub = rospy.Subscriber('wheel_states', rospy.AnyMsg,
+                                           self._queue_wheel_states, queue_size=None,
+                                           tcp_nodelay=True)
         # Wall-clock period: diagnostics keep coming while a bag's /clock is paused.
         self._diagnostics_period = _float_param('~diagnostics_period', 1.0)
         threading.Thread(target=self._diagnostics_loop, daemon=True).start()
@@ -208,9 +222,39 @@ class OdometryNode:
                             'be processed (~input_queue_size)' % self._input_limit)
 
     def _work(self):
-        get, handle = self._input.get, self._on_wheel_states
+        get, handle = self._input.get, self._on_raw_wheel_states
+        if not self._max_rate:
+            while True:
+                handle(get())
+        period = 1.0 / self._max_rate
+        clock, sleep = time.monotonic, time.sleep
+        due = clock()
         while True:
             handle(get())
+            # Not faster than max_rate: a backlog goes out at that pace, not in a burst.
+            # Sleeps of a few ms at a time (a sleep per message would cost more than it).
+            due += period
+            now = clock()
+            if due > now + PACING_SLEEP:
+                sleep(due - now)
+            elif due < now - PACING_SLEEP:
+                due = now - PACING_SLEEP  # no credit for time spent waiting for input
+
+    def _on_raw_wheel_states(self, raw):
+        header = raw._connection_header
+        if header['md5sum'] == JOINT_STATE_MD5:
+            try:
+                self._on_wheel_states(JointState().deserialize(raw._buff))
+                return
+            except genpy.DeserializationError as error:
+                problem = 'it does not deserialise as sensor_msgs/JointState (%s)' % error
+        else:
+            problem = 'it is a %s from %s, not a sensor_msgs/JointState' % (
+                header.get('type'), header.get('callerid'))
+        with self._lock:
+            self._received += 1
+            self._malformed += 1
+        self._warnings.warn('malformed', 'wheel_states message skipped: %s' % problem)
 
     def _on_wheel_states(self, msg):
         stamp = msg.header.stamp
@@ -328,10 +372,11 @@ class OdometryNode:
             skipped = dict(self._skipped)
             events = dict(self._events)
             method = self._odometry.method.name
+            malformed = self._malformed
         with self._rpm_lock:
             rejected = self._cmd_vel_rejected
         dropped, backlog = self._input_dropped, self._input.qsize()
-        problems = sum(skipped.values()) + rejected + dropped + sum(
+        problems = sum(skipped.values()) + rejected + dropped + malformed + sum(
             count for event, count in events.items() if event is not Event.FIRST)
         now = time.monotonic()
         start, start_received, start_problems = self._diagnostics_window
@@ -351,7 +396,8 @@ class OdometryNode:
             status.message = 'all input messages integrated in the last %.1f s' % period
         values = [('input messages', received), ('odometry published', published),
                   ('input rate (Hz)', '%.1f' % rate), ('input backlog', backlog),
-                  ('input dropped (queue full)', dropped), ('integration', method),
+                  ('input dropped (queue full)', dropped),
+                  ('skipped: not a sensor_msgs/JointState', malformed), ('integration', method),
                   ('cmd_vel rejected', rejected)]
         values += [('skipped: %s' % reason.value, count) for reason, count in skipped.items()]
         values += [('re-anchored: %s' % event.value, count) for event, count in events.items()]

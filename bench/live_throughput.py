@@ -36,10 +36,9 @@ from project1.odometry import WheelReader
 from project1.progress import ProgressLine
 
 REPO_ROOT = pathlib.Path(__file__).resolve().parent.parent
-
 DEFAULT_BAGS = [REPO_ROOT.parent / 'shared' / 'bags' / name for name in ('bag1.bag', 'bag2.bag')]
 NODE = '/fw_omnidirectional_robot_node'
-# Output topic -> how many messages it carries per input wheel message.
+# The outputs: one message on each per wheel message in.
 OUTPUTS = ('/odom', '/cmd_vel', '/tf', '/wheels_rpm')
 DIAGNOSTICS = '/diagnostics'  # the node's own counts: what it received and published
 SEAM = 0.02  # seconds between the last message of a part and the first of the next
@@ -212,7 +211,7 @@ def run_rate(bag_path, wheel_count, rate, port, work_dir, profile=False, params=
         pid = _node_pid(master)
         if profile:
             profiler = processes.start('py-spy', [
-                'py-spy', 'record', '--pid', str(pid), '--format', 'raw', '--nonblocking',
+                'py-spy', 'record', '--pid', str(pid), '--format', 'raw', '--nonblocking', '--gil',
                 '--rate', '250', '-o', os.path.join(work_dir, 'profile_%gx.txt' % rate)], env)
         cpu_before = _cpu_seconds(pid)
         started = time.monotonic()
@@ -235,8 +234,8 @@ def run_rate(bag_path, wheel_count, rate, port, work_dir, profile=False, params=
             processes.stop(profiler)
     finally:
         processes.stop_all()
-    counts, node_counts = count_outputs(recorded)
-    return {'rate': rate, 'played': played, 'cpu': cpu, 'counts': counts,
+    counts, node_counts, span = count_outputs(recorded)
+    return {'rate': rate, 'played': played, 'cpu': cpu, 'counts': counts, 'odom_span': span,
             'node_received': node_counts.get('input messages', '?'),
             'node_published': node_counts.get('odometry published', '?'),
             'input_rate': wheel_count / played if played > 0 else float('nan')}
@@ -250,11 +249,14 @@ def count_outputs(recorded):
     except (OSError, rosbag.ROSBagException) as error:
         raise BenchError('no recorded outputs in %s: %s' % (recorded, error))
     node_counts = {}
+    odom_times = []
     with bag:
         last = {}
         counts = {topic: 0 for topic in OUTPUTS}
         ordered = {topic: True for topic in OUTPUTS}
-        for topic, msg, _ in bag.read_messages(topics=list(OUTPUTS) + [DIAGNOSTICS]):
+        for topic, msg, record_time in bag.read_messages(topics=list(OUTPUTS) + [DIAGNOSTICS]):
+            if topic == '/odom':
+                odom_times.append(record_time.to_sec())
             if topic == DIAGNOSTICS:
                 for status in msg.status:
                     if status.name.endswith('odometry'):
@@ -269,7 +271,8 @@ def count_outputs(recorded):
                 last[topic] = stamp
     for topic in OUTPUTS:
         result[topic] = (counts[topic], ordered[topic])
-    return result, node_counts
+    span = odom_times[-1] - odom_times[0] if odom_times else float('nan')
+    return result, node_counts, span
 
 
 def print_report(result, wheel_count, stream=sys.stdout):
@@ -279,8 +282,10 @@ def print_report(result, wheel_count, stream=sys.stdout):
                  '= %.0f us/msg, enough for %.0f msg/s = %.0fx real time (49 Hz)\n'
                  % (rate, wheel_count, result['played'], result['input_rate'], result['cpu'],
                     1e6 * per_message, 1.0 / per_message, 1.0 / per_message / 49.0))
-    stream.write('  the node received %s wheel messages and published %s odometry updates\n'
-                 % (result['node_received'], result['node_published']))
+    stream.write('  the node received %s wheel messages and published %s odometry updates '
+                 '(odom recorded over %.2f s)\n' % (result['node_received'],
+                                                    result['node_published'],
+                                                    result['odom_span']))
     stream.write('  %-12s %7s %7s %6s  %s\n' % ('topic', 'in', 'out', 'lost', 'order'))
     complete = True
     for topic, (count, ordered) in result['counts'].items():

@@ -87,9 +87,7 @@ class FaultsTest(FaultCase):
         mark = self.log_mark()
         wheels = spec.WHEEL_JOINTS
 
-        def faults(index):
-            if index not in (2, 5):
-                return []
+        def faults():
             stamp, ticks = self.between(), self.next_ticks()
             return [self.publish(m) for m in (
                 joint_state(stamp, wheels[:3], ticks[:3]),                        # no rear_right
@@ -100,7 +98,7 @@ class FaultsTest(FaultCase):
                 joint_state(stamp, wheels + ('arm',), ticks),                    # 5 names, 4 ticks
                 joint_state(stamp, [], []),                                      # empty
             )]
-        bad = self.clean_then_faulty(8, faults)
+        bad = self.clean_then_faulty(8, (2, 5), faults)
         self.caused[MISSING_WHEEL] += 6
         self.caused[LENGTH_MISMATCH] += len(bad) - 6
         self.assert_warned(mark, MISSING_WHEEL)
@@ -120,14 +118,8 @@ class FaultsTest(FaultCase):
         mark = self.log_mark()
         started = time.monotonic()
 
-        def faults(index):
-            if index != 3:
-                return []
-            stamp = self.between()
-            return [self.publish(joint_state(stamp + rospy.Duration(0, i), spec.WHEEL_JOINTS,
-                                             [], (120.0, 130.0, 140.0, 150.0)))
-                    for i in range(40)]
-        self.clean_then_faulty(6, faults)
+        self.clean_then_faulty(6, (3,), lambda: self.flood(40, lambda stamp: joint_state(
+            stamp, spec.WHEEL_JOINTS, [], (120.0, 130.0, 140.0, 150.0))))
         self.caused[NO_POSITION] += 40
         self.assert_warned(mark, NO_POSITION, flood_started=started)
 
@@ -135,34 +127,17 @@ class FaultsTest(FaultCase):
         mark = self.log_mark()
         started = time.monotonic()
 
-        def faults(index):
-            if index not in (1, 4):
-                return []
-            stamp, ticks = self.between(), self.next_ticks()
-            messages = []
-            for wheel in range(4):
-                for value in (math.nan, math.inf, -math.inf):
-                    # One wheel bad, the other three plausible: a partial update of the
-                    # baseline would show in the next step.
-                    position = list(ticks)
-                    position[wheel] = value
-                    messages.append(joint_state(stamp, spec.WHEEL_JOINTS, position))
-                    velocity = [10.0] * 4
-                    velocity[wheel] = value
-                    messages.append(joint_state(stamp, spec.WHEEL_JOINTS, ticks, velocity))
-            flood = [joint_state(stamp + rospy.Duration(0, i), spec.WHEEL_JOINTS,
-                                 [math.nan] * 4) for i in range(1, 51)]
-            return [self.publish(m) for m in messages + flood]
-        bad = self.clean_then_faulty(7, faults)
+        def faults():
+            return self.one_wheel_non_finite(10.0) + self.flood(
+                50, lambda stamp: joint_state(stamp, spec.WHEEL_JOINTS, [math.nan] * 4))
+        bad = self.clean_then_faulty(7, (1, 4), faults)
         self.caused[NON_FINITE] += len(bad)
         self.assert_warned(mark, NON_FINITE, flood_started=started)
 
     def test_case05_repeated_and_older_stamps(self):
         mark = self.log_mark()
 
-        def faults(index):
-            if index not in (2, 4):
-                return []
+        def faults():
             last = self.feeder.stamp
             ticks = self.next_ticks()
             return [self.publish(m) for m in (
@@ -171,7 +146,7 @@ class FaultsTest(FaultCase):
                 joint_state(last - rospy.Duration(0, 10 ** 7), spec.WHEEL_JOINTS, ticks),
                 joint_state(last - rospy.Duration(0, 9 * 10 ** 8), spec.WHEEL_JOINTS, ticks),
             )]
-        self.clean_then_faulty(6, faults)
+        self.clean_then_faulty(6, (2, 4), faults)
         self.caused[REPEATED_STAMP] += 4
         self.caused[OLD_STAMP] += 4
         self.assert_warned(mark, REPEATED_STAMP)
@@ -215,12 +190,8 @@ class FaultsTest(FaultCase):
     def test_case08_zero_stamp_is_skipped(self):
         mark = self.log_mark()
 
-        def faults(index):
-            if index != 2:
-                return []
-            return [self.publish(joint_state(rospy.Time(0), spec.WHEEL_JOINTS,
-                                             self.next_ticks()))]
-        self.clean_then_faulty(5, faults)
+        self.clean_then_faulty(5, (2,), lambda: [self.publish(joint_state(
+            rospy.Time(0), spec.WHEEL_JOINTS, self.next_ticks()))])
         self.caused[ZERO_STAMP] += 1
         self.assert_warned(mark, ZERO_STAMP)
 
@@ -248,16 +219,14 @@ class FaultsTest(FaultCase):
     def test_case10_set_pose_refuses_non_finite(self):
         mark = self.log_mark()
 
-        def faults(index):
-            if index != 2:
-                return []
+        def faults():
             for request in ((math.nan, 0.0, 0.0), (0.0, math.inf, 0.0),
                             (0.0, 0.0, -math.inf), (math.inf, math.nan, math.inf)):
                 response = self.set_pose(*request).response
                 self.assertIn('refused', response)
                 self.assertNotEqual(response, SET_POSE_TEXT)
             return []
-        self.clean_then_faulty(5, faults)
+        self.clean_then_faulty(5, (2,), faults)
         self.assert_warned(mark, SET_POSE_REFUSED)
 
     def test_case10_set_pose_hammered_while_readings_stream(self):

@@ -71,34 +71,14 @@ class FaultRpmSourceTest(FaultCase):
         mark = self.log_mark()
         started = time.monotonic()
 
-        def faults(index):
-            if index != 2:
-                return []
-            stamp = self.between()
-            return [self.publish(joint_state(stamp + rospy.Duration(0, i), spec.WHEEL_JOINTS,
-                                             self.next_ticks())) for i in range(40)]
-        self.clean_then_faulty(6, faults)
+        self.clean_then_faulty(6, (2,), lambda: self.flood(40, lambda stamp: joint_state(
+            stamp, spec.WHEEL_JOINTS, self.next_ticks())))
         self.assert_warned(mark, NO_VELOCITY, flood_started=started)
 
     def test_case04_non_finite_velocity_or_ticks(self):
         mark = self.log_mark()
 
-        def faults(index):
-            if index not in (1, 3):
-                return []
-            stamp, ticks = self.between(), self.next_ticks()
-            messages = []
-            for wheel in range(4):
-                for value in (math.nan, math.inf, -math.inf):
-                    velocity = [300.0] * 4
-                    velocity[wheel] = value
-                    messages.append(joint_state(stamp, spec.WHEEL_JOINTS, ticks, velocity))
-                    position = list(ticks)
-                    position[wheel] = value
-                    messages.append(joint_state(stamp, spec.WHEEL_JOINTS, position,
-                                                [300.0] * 4))
-            return [self.publish(m) for m in messages]
-        self.clean_then_faulty(6, faults)
+        self.clean_then_faulty(6, (1, 3), lambda: self.one_wheel_non_finite(300.0))
         self.assert_warned(mark, NON_FINITE)
 
 

@@ -97,20 +97,42 @@ class FaultCase(OdometryNodeCase):
         self.feeder.publisher.publish(msg)
         return msg
 
+    def one_wheel_non_finite(self, speed):
+        """Readings after the last one with one wheel's ticks or velocity NaN, Inf or -Inf
+        and the rest plausible (velocities ``speed``): a partial update of the tick
+        baseline would show in the next step."""
+        stamp, ticks = self.between(), self.next_ticks()
+        messages = []
+        for wheel in range(4):
+            for value in (math.nan, math.inf, -math.inf):
+                position, velocity = list(ticks), [speed] * 4
+                position[wheel] = value
+                messages.append(joint_state(stamp, spec.WHEEL_JOINTS, position, [speed] * 4))
+                velocity[wheel] = value
+                messages.append(joint_state(stamp, spec.WHEEL_JOINTS, ticks, velocity))
+        return [self.publish(m) for m in messages]
+
+    def flood(self, count, build):
+        """``count`` messages ``build(stamp)``, 1 ns apart just after the last reading."""
+        start = self.between()
+        return [self.publish(build(start + rospy.Duration(0, i))) for i in range(count)]
+
     # --- outputs ----------------------------------------------------------------------------
 
-    def clean_then_faulty(self, steps, faults):
+    def clean_then_faulty(self, steps, before, faults):
         """Drives ``steps`` random readings from START_POSE, then the same ones from
-        START_POSE again with the messages ``faults(index)`` publishes before reading
-        ``index``. Asserts the faulty run's outputs equal the clean run's bit for bit and
-        SPEC's, and that the bad messages gave no output. Returns the bad messages."""
+        START_POSE again with the messages ``faults()`` publishes before each reading whose
+        index is in ``before``. Asserts the faulty run's outputs equal the clean run's bit
+        for bit and SPEC's, and that the bad messages gave no output. Returns the bad
+        messages."""
         self.set_pose_and_wait(*START_POSE)
         script = self.random_script(steps)
         _, clean, _ = self.drive(script=script)
         self.set_pose_and_wait(*START_POSE)
         bad, expected = [], []
         for index, step in enumerate(script):
-            bad += faults(index)
+            if index in before:
+                bad += faults()
             expected.append(self.drive_once(*step))
         faulty = self.wait_outputs(expected)
         for e, (odom_a, cmd_a, rpm_a), (odom_b, cmd_b, rpm_b) in zip(expected, clean, faulty):
@@ -124,18 +146,11 @@ class FaultCase(OdometryNodeCase):
         return bad
 
     def wait_outputs(self, expected):
-        """(odom, cmd_vel, wheels_rpm) of each expected reading: exactly one each, in order
-        (a bad message at a valid stamp would make two)."""
-        stamps = [e['stamp'] for e in expected]
-        outputs = []
-        for inbox in (self.odom, self.cmd_vel, self.rpm):
-            messages = inbox.wait_for_stamps(stamps)
-            self.assertEqual([m.header.stamp for m in messages], stamps,
-                             '%s: one message per valid reading, none for a bad one'
-                             % inbox.topic)
-            outputs.append(messages)
-        self.tf_messages.wait_for_stamps(stamps)
-        return list(zip(*outputs))
+        """As OdometryNodeCase's (a bad message at a valid stamp would make two outputs
+        there), and the transforms too, for assert_no_output_at."""
+        outputs = super().wait_outputs(expected)
+        self.tf_messages.wait_for_stamps([e['stamp'] for e in expected])
+        return outputs
 
     def assert_no_output_at(self, stamps):
         """No odom, cmd_vel, TF or wheels_rpm at these stamps. Outputs keep the input order,

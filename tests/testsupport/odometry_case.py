@@ -108,6 +108,11 @@ class OdometryNodeCase(unittest.TestCase):
         script = script if script is not None else self.random_script(steps)
         expected = [self.drive_once(*step, order=order, extra_joints=extra_joints)
                     for step in script]
+        return expected, self.wait_outputs(expected), script
+
+    def wait_outputs(self, expected):
+        """[(odom, cmd_vel, wheels_rpm)] of the readings ``expected`` (drive_once's), once
+        each has exactly one of each, stamped with its stamp."""
         stamps = [e['stamp'] for e in expected]
         outputs = []
         for inbox in (self.odom, self.cmd_vel, self.rpm):
@@ -116,7 +121,7 @@ class OdometryNodeCase(unittest.TestCase):
                              '%s: one message per input, stamped with the input stamp'
                              % inbox.topic)
             outputs.append(messages)
-        return expected, list(zip(*outputs)), script
+        return list(zip(*outputs))
 
     def state(self):
         """The reference's state, to replay the next readings from with ``replay``."""

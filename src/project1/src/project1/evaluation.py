@@ -276,13 +276,6 @@ def evaluate(trajectory, ground_truth, extrinsics=None):
         anchor_samples=match.anchor_samples, truth_yaw=match.yaw)
 
 
-def evaluate_wheels(stamps, ticks, ground_truth, geometry, extrinsics=None,
-                    method=IntegrationMethod.EULER):
-    """Odometry of a wheel series with ``geometry``, evaluated (the common case)."""
-    return evaluate(odometry_trajectory(stamps, ticks, geometry, method), ground_truth,
-                    extrinsics)
-
-
 # --- relative errors and TUM export (odometry_from_bag's evaluate command) -----------------
 
 def marker_poses(evaluation):

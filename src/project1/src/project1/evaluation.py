@@ -276,7 +276,7 @@ def evaluate(trajectory, ground_truth, extrinsics=None):
         anchor_samples=match.anchor_samples, truth_yaw=match.yaw)
 
 
-# --- relative errors and TUM export (odometry_from_bag's evaluate command) -----------------
+# --- relative errors and TUM export (the evaluate command, project1.evaluate_bag) ----------
 
 def marker_poses(evaluation):
     """((x, y, yaw) measured, (x, y, yaw) predicted) marker poses at the samples."""

@@ -25,13 +25,12 @@ import numpy as np
 from nav_msgs.msg import Odometry
 from geometry_msgs.msg import PoseStamped
 
-from .bag_io import POSE_TOPIC, POSE_TYPE, WHEEL_TOPIC, CourseBagError, PoseCollector, \
-    check_topic
+from .bag_io import POSE_TOPIC, POSE_TYPE, WHEEL_TOPIC, PoseCollector, check_topic
 from .evaluation import (EvaluationError, Trajectory, evaluate, ground_truth_samples,
                          increasing_stamps, marker_poses, relative_error, write_tum)
 from .frames import yaw_from_quaternion
-from .offline import ODOM_TOPIC, OfflineSummary, add_odometry_arguments, no_progress, \
-    odometry_for, odometry_from_arguments, wheel_updates
+from .offline import ODOM_TOPIC, OfflineSummary, add_odometry_arguments, decode_message, \
+    no_progress, odometry_for, odometry_from_arguments, wheel_updates
 from .progress import ProgressLine
 from .rawbag import read_bag
 
@@ -52,21 +51,12 @@ class BagEvaluation:
     frame_id: str
 
 
-def _decode(path, message, msg_type, topic):
-    msg = msg_type()
-    try:
-        msg.deserialize(bytes(message.data))
-    except Exception as error:  # genpy raises struct.error, DeserializationError, ...
-        raise CourseBagError('%s: a %s message cannot be decoded (%s)' % (path, topic, error))
-    return msg
-
-
 def _bag_trajectory(path, messages, topic):
     """Trajectory of the bag's nav_msgs/Odometry messages (stamps strictly increasing)."""
     rows = []
     for message in messages:
         if message.connection.topic == topic:
-            msg = _decode(path, message, Odometry, topic)
+            msg = decode_message(path, message, Odometry, topic)
             p, q = msg.pose.pose.position, msg.pose.pose.orientation
             rows.append((msg.header.stamp.to_sec(), p.x, p.y,
                          float(yaw_from_quaternion(q.x, q.y, q.z, q.w))))
@@ -108,7 +98,7 @@ def evaluate_bag(path, odometry=None, extrinsics=None, recompute=False, odom_top
     poses = PoseCollector()
     for message in messages:
         if message.connection.topic == pose_topic:
-            poses.add(_decode(path, message, PoseStamped, pose_topic))
+            poses.add(decode_message(path, message, PoseStamped, pose_topic))
     if not poses.rows:
         raise EvaluationError('%s: no usable %s message: nothing to evaluate against'
                               % (path, pose_topic))

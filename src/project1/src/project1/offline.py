@@ -160,6 +160,16 @@ def _bag_time(message):
     return message.secs, message.nsecs
 
 
+def decode_message(path, message, msg_type, topic):
+    """The ``msg_type`` message of a RawMessage; CourseBagError if it does not deserialise."""
+    msg = msg_type()
+    try:
+        msg.deserialize(bytes(message.data))
+    except Exception as error:  # genpy raises struct.error, DeserializationError, ...
+        raise CourseBagError('%s: a %s message cannot be decoded (%s)' % (path, topic, error))
+    return msg
+
+
 def wheel_updates(in_path, inputs, odometry, wheel_topic, summary, progress=None):
     """(stamp, OdometryUpdate) of each wheel message among ``inputs`` (RawMessages in bag
     order) that ``odometry`` used; skips and re-anchoring events are counted in ``summary``."""
@@ -170,12 +180,7 @@ def wheel_updates(in_path, inputs, odometry, wheel_topic, summary, progress=None
     for message in inputs:
         if message.connection.topic != wheel_topic:
             continue
-        msg = JointState()
-        try:
-            msg.deserialize(bytes(message.data))
-        except Exception as error:  # genpy raises struct.error, DeserializationError, ...
-            raise CourseBagError('%s: a %s message cannot be decoded (%s)'
-                                 % (in_path, wheel_topic, error))
+        msg = decode_message(in_path, message, JointState, wheel_topic)
         summary.wheel_messages += 1
         if progress and summary.wheel_messages % PROGRESS_EVERY == 0:
             progress(summary.wheel_messages, total)

@@ -25,7 +25,8 @@ import numpy as np
 from nav_msgs.msg import Odometry
 from geometry_msgs.msg import PoseStamped
 
-from .bag_io import POSE_TOPIC, POSE_TYPE, WHEEL_TOPIC, PoseCollector, check_topic
+from .bag_io import POSE_TOPIC, POSE_TYPE, WHEEL_TOPIC, WHEEL_TYPE, \
+    PoseCollector, check_topic
 from .evaluation import (EvaluationError, Trajectory, evaluate, ground_truth_samples,
                          increasing_stamps, marker_poses, relative_error, write_tum)
 from .frames import yaw_from_quaternion
@@ -89,7 +90,7 @@ def evaluate_bag(path, odometry=None, extrinsics=None, recompute=False, odom_top
     else:
         if odometry is None:
             odometry, _ = odometry_for()
-        check_topic(path, types, wheel_topic, 'sensor_msgs/JointState', required=True)
+        check_topic(path, types, wheel_topic, WHEEL_TYPE, required=True)
         trajectory = _computed_trajectory(path, messages, odometry, wheel_topic,
                                           progress('odometry %s' % path))
         source = '%s integrated (%s, r=%.6f l=%.5f w=%.5f N=%.4f T=%.3f; %d poses)' % (

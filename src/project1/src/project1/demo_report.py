@@ -16,10 +16,11 @@ from nav_msgs.msg import Odometry
 from .bag_io import POSE_TOPIC, WHEEL_TOPIC
 from .evaluate_bag import evaluate_bag, output_paths, report_lines, write_plots
 from .frames import GroundTruthExtrinsics, yaw_from_quaternion
+from .offline import CMD_VEL_TOPIC, ODOM_TOPIC, TF_TOPIC, WHEELS_RPM_TOPIC
 from .params_file import load_params_file
 from .rawbag import read_bag
 
-OUTPUT_TOPICS = ('/odom', '/cmd_vel', '/wheels_rpm')
+OUTPUT_TOPICS = (ODOM_TOPIC, CMD_VEL_TOPIC, WHEELS_RPM_TOPIC, TF_TOPIC)
 
 
 def message_counts(path):
@@ -30,7 +31,7 @@ def message_counts(path):
     for message in messages:
         topic = message.connection.topic
         counts[topic] = counts.get(topic, 0) + 1
-        if topic == '/odom':
+        if topic == ODOM_TOPIC:
             last_odom = message
     if last_odom is not None:
         odom = Odometry()
@@ -76,8 +77,8 @@ def main(argv=None):
     print('== demo: %s' % args.input)
     print('messages in : %d %s' % (inputs, WHEEL_TOPIC))
     print('messages out: %s' % ', '.join('%d %s' % (recorded.get(topic, 0), topic)
-                                         for topic in OUTPUT_TOPICS + ('/tf',)))
-    lost = inputs - recorded.get('/odom', 0)
+                                         for topic in OUTPUT_TOPICS))
+    lost = inputs - recorded.get(ODOM_TOPIC, 0)
     print('odometry lost: %d of %d' % (lost, inputs) if lost else
           'odometry: one /odom per input message, none lost')
     pose = last_odom.pose.pose

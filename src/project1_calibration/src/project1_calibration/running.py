@@ -160,8 +160,7 @@ class RunningCalibration:
             return self._start(wheel_stamp, ticks, rpm, pose_stamp, marker, Rejection.DROPOUT)
         self._integrate_rpm(wheel_stamp, rpm, pose_stamp)
         if gt_dt < self.min_interval:
-            self._rejected[Rejection.SHORT] += 1
-            return Rejection.SHORT
+            return self._reject(Rejection.SHORT)
         use = self._step(wheel_stamp - base[0], [t - b for t, b in zip(ticks, base[1])],
                          gt_dt, base[3], self.extrinsics.base_from_marker(marker))
         self._start(wheel_stamp, ticks, rpm, pose_stamp, marker, None)

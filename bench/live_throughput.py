@@ -33,6 +33,7 @@ import rosgraph
 
 from project1.bag_io import POSE_TOPIC, WHEEL_TOPIC
 from project1.odometry import WheelReader
+from project1.offline import odometry_for, odometry_from_bag
 from project1.progress import ProgressLine
 
 REPO_ROOT = pathlib.Path(__file__).resolve().parent.parent
@@ -241,6 +242,32 @@ def run_rate(bag_path, wheel_count, rate, port, work_dir, profile=False, params=
             'input_rate': wheel_count / played if played > 0 else float('nan')}
 
 
+def run_harness_alone(outputs_bag, rate, port, work_dir):
+    """The node's outputs, computed offline and recorded at their stamps, played at ``rate``
+    straight into rosbag record: what the player and the recorder alone let through."""
+    env = dict(os.environ, ROS_MASTER_URI='http://127.0.0.1:%d' % port,
+               ROS_LOG_DIR=os.path.join(work_dir, 'ros_log'))
+    recorded = os.path.join(work_dir, 'harness_%gx.bag' % rate)
+    processes = Processes(work_dir)
+    master = rosgraph.Master(CALLER, master_uri=env['ROS_MASTER_URI'])
+    try:
+        processes.start('roscore', ['roscore', '-p', str(port)], env)
+        _wait(lambda: master.getPid(), 30, 'the ROS master on port %d' % port)
+        recorder = processes.start(
+            'record', ['rosbag', 'record', '-q', '--tcpnodelay', '-O', recorded] + list(OUTPUTS),
+            env)
+        player = processes.start('play', ['rosbag', 'play', '-q', '-r', str(rate),
+                                          '--wait-for-subscribers', outputs_bag, '--topics']
+                                 + list(OUTPUTS), env)
+        player.wait()
+        time.sleep(2.0)
+        processes.stop(recorder)
+    finally:
+        processes.stop_all()
+    counts, _, _ = count_outputs(recorded)
+    return counts
+
+
 def count_outputs(recorded):
     """Per output topic: (messages, stamps strictly increasing); and the node's last counts."""
     result = {}
@@ -286,9 +313,13 @@ def print_report(result, wheel_count, stream=sys.stdout):
                  '(odom recorded over %.2f s)\n' % (result['node_received'],
                                                     result['node_published'],
                                                     result['odom_span']))
+    return print_counts(result['counts'], wheel_count, stream)
+
+
+def print_counts(counts, wheel_count, stream=sys.stdout):
     stream.write('  %-12s %7s %7s %6s  %s\n' % ('topic', 'in', 'out', 'lost', 'order'))
     complete = True
-    for topic, (count, ordered) in result['counts'].items():
+    for topic, (count, ordered) in counts.items():
         lost = wheel_count - count
         complete = complete and lost == 0 and ordered
         stream.write('  %-12s %7d %7d %6d  %s\n' % (topic, wheel_count, count, lost,
@@ -310,6 +341,9 @@ def _parser():
                         help='ROS master port (default: a free one)')
     parser.add_argument('--param', action='append', default=[], metavar='NAME:=VALUE',
                         help="a private parameter of the node, e.g. max_rate:=0 (repeatable)")
+    parser.add_argument('--harness-alone', action='store_true',
+                        help='instead of the node: its outputs computed offline '
+                        '(odometry_from_bag), played at each rate into rosbag record')
     parser.add_argument('--profile', action='store_true',
                         help='sample the node with py-spy (collapsed stacks in --work-dir)')
     parser.add_argument('--work-dir', default=os.path.join(tempfile.gettempdir(),
@@ -348,11 +382,20 @@ def main(argv=None):
         print('bag %s: %d wheel messages, %.1f s; load average before: %s'
               % (bag_path, wheel_count, duration, _load_average()))
         complete = True
+        if args.harness_alone:
+            outputs_bag = os.path.join(args.work_dir, 'offline_outputs.bag')
+            if not _is_fresh(outputs_bag, [bag_path]):
+                odometry_from_bag(bag_path, outputs_bag, odometry_for()[0])
         for rate in args.rates:
             port = args.port or _free_port()
-            result = run_rate(bag_path, wheel_count, rate, port, args.work_dir, args.profile,
-                              params)
-            complete = print_report(result, wheel_count) and complete
+            if args.harness_alone:
+                counts = run_harness_alone(outputs_bag, rate, port, args.work_dir)
+                print('\n%gx, no node: rosbag play of the outputs into rosbag record' % rate)
+                complete = print_counts(counts, wheel_count) and complete
+            else:
+                result = run_rate(bag_path, wheel_count, rate, port, args.work_dir,
+                                  args.profile, params)
+                complete = print_report(result, wheel_count) and complete
             print('  load average after: %s' % _load_average())
     except BenchError as error:
         sys.exit('live_throughput: %s' % error)

@@ -268,12 +268,9 @@ def _with_values(geometry, extrinsics, names, values):
     return replace(geometry, **g), replace(extrinsics, **e)
 
 
-def _parameter_value(geometry, extrinsics, name):
-    if name == 'half_size_sum':
-        return geometry.half_size_sum
-    if name == 'wheel_radius':
-        return geometry.wheel_radius
-    return getattr(extrinsics, name)
+def parameter_value(geometry, extrinsics, name):
+    """A geometry field or property (half_size_sum) or an extrinsics field, by name."""
+    return getattr(geometry if hasattr(geometry, name) else extrinsics, name)
 
 
 class _TrajectoryFit:
@@ -284,7 +281,7 @@ class _TrajectoryFit:
         self.geometry, self.extrinsics = geometry, extrinsics
         self.names = names
         self.parameters = [p for p in FIT_PARAMETERS if p.name in names]
-        self.start = np.array([_parameter_value(geometry, extrinsics, n) for n in names])
+        self.start = np.array([parameter_value(geometry, extrinsics, n) for n in names])
         self.scale = np.array([p.scale for p in self.parameters])
         self.matches = []
         for course in courses:
@@ -466,7 +463,7 @@ def calibrate(courses, nominal=None, nominal_extrinsics=None, hold=()):
     result = CalibrationResult(geometry, extrinsics, estimates, courses, warnings=warnings)
     if not with_truth:
         for p in FIT_PARAMETERS:
-            estimates[p.name] = Estimate(_parameter_value(geometry, extrinsics, p.name), 0.0,
+            estimates[p.name] = Estimate(parameter_value(geometry, extrinsics, p.name), 0.0,
                                          'held: no bag has usable ground truth', True)
         _check_anything_estimated(result)
         return result
@@ -474,7 +471,7 @@ def calibrate(courses, nominal=None, nominal_extrinsics=None, hold=()):
     held, result.distance, result.rotation = _identifiability(with_truth, geometry, hold)
     names = [p.name for p in FIT_PARAMETERS if p.name not in held]
     for name, reason in held.items():
-        estimates[name] = Estimate(_parameter_value(geometry, extrinsics, name), 0.0,
+        estimates[name] = Estimate(parameter_value(geometry, extrinsics, name), 0.0,
                                    'held: ' + reason, True)
     source = 'trajectory fit to the ground truth of %d bag(s)' % len(with_truth)
     local = [name for name in names if name in EXTRINSIC_NAMES]

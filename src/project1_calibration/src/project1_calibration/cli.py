@@ -25,7 +25,7 @@ from project1.progress import ProgressLine
 
 from .batch import (CALIBRATED, HOLDABLE, NOMINAL, REPORT_METHODS,
                     CalibrationError, calibrate, comparison, course_evaluations,
-                    prepare_course)
+                    parameter_value, prepare_course)
 
 METHOD_NAMES = {IntegrationMethod.EULER: 'Euler', IntegrationMethod.RK: 'RK',
                 IntegrationMethod.EXACT: 'Exact'}
@@ -61,14 +61,6 @@ def _check_writable(path):
     if not os.access(directory, os.W_OK) or (os.path.exists(path)
                                              and not os.access(path, os.W_OK)):
         raise CommandError('cannot write %s: permission denied' % path)
-
-
-def _nominal_value(geometry, extrinsics, key):
-    if key == 'half_size_sum':
-        return geometry.half_size_sum
-    if hasattr(geometry, key):
-        return getattr(geometry, key)
-    return getattr(extrinsics, key)
 
 
 def _unique_names(paths):
@@ -119,7 +111,7 @@ def parameter_table(result, nominal, nominal_extrinsics):
         name = '%s (%s)' % (label, unit) if unit else label
         sigma = '-' if estimate.held else _format_value(estimate.sigma, digits)
         lines.append('%-30s %12s %12s %10s  %s' % (
-            name, _format_value(_nominal_value(nominal, nominal_extrinsics, key), digits),
+            name, _format_value(parameter_value(nominal, nominal_extrinsics, key), digits),
             _format_value(estimate.value, digits), sigma, estimate.source))
     return lines
 

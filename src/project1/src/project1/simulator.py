@@ -81,7 +81,6 @@ class Recording:
     wheel_position: np.ndarray  # (n, 4) cumulative integer ticks as floats, WHEELS order
     wheel_velocity: np.ndarray  # (n, 4) motor rad/min with noise, integer-valued
     true_pose: np.ndarray       # (n, 3) robot x, y, theta (continuous) in world at wheel_stamps
-    true_twist: np.ndarray      # (n, 3) body vx, vy, omega at wheel_stamps
     gt_stamps: np.ndarray       # (m,) s, ground-truth clock (= wheel clock + time_offset)
     gt_true_times: np.ndarray   # (m,) s, wheel clock of the same instants
     gt_position: np.ndarray     # (m, 3) marker x, y, z in world, with noise
@@ -229,13 +228,13 @@ class _TrueMotion:
         return k, t - self.grid[k]
 
     def at(self, t):
-        """(pose (n, 3), twist (n, 3), wheel angles (n, 4)) at times t."""
+        """(pose (n, 3), wheel angles (n, 4)) at times t."""
         k, s = self._cells(t)
         twist = self.twist[:, k].T
         pose = np.array([exact_step(*self.poses[i], *twist[j], s[j])
                          for j, i in enumerate(k.tolist())]).reshape(-1, 3)
         speed = self.wheel_speed[:, k].T
-        return pose, twist, self.angle[:, k].T + speed * s[:, None]
+        return pose, self.angle[:, k].T + speed * s[:, None]
 
     def wheel_speed_at(self, t):
         return self.wheel_speed[:, self._cells(t)[0]].T
@@ -292,7 +291,7 @@ def simulate(config=SimulationConfig()):
     kinematics = motion.kinematics
 
     times = _wheel_times(config, wheel_rng)
-    pose, twist, angle = motion.at(times)
+    pose, angle = motion.at(times)
     low, high = config.tick_offset_range
     offsets = wheel_rng.integers(low, high, 4).astype(float)
     ticks = np.floor(kinematics.ticks_from_wheel_angle(angle)) + offsets
@@ -314,7 +313,7 @@ def simulate(config=SimulationConfig()):
     start = config.start_time
     return Recording(
         config=config, wheel_stamps=start + times, wheel_position=ticks, wheel_velocity=rpm,
-        true_pose=pose, true_twist=twist,
+        true_pose=pose,
         gt_stamps=start + gt_times + config.extrinsics.time_offset,
         gt_true_times=start + gt_times, gt_position=position,
         gt_orientation=_quaternions(tilt[0], tilt[1], yaw), gt_yaw=yaw, gt_true_pose=gt_pose)

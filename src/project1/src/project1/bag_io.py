@@ -154,6 +154,14 @@ def open_bag(path):
         raise CourseBagError('cannot open bag %s: %s' % (path, error.strerror or error))
 
 
+def no_usable_messages(path, topic, skipped):
+    """The CourseBagError for a bag none of whose ``topic`` messages could be used;
+    ``skipped``: reason text -> count."""
+    reasons = '; '.join('%d: %s' % (n, why) for why, n in skipped.items())
+    return CourseBagError('%s: no usable %s message%s' % (
+        path, topic, ' (skipped %s)' % reasons if reasons else ''))
+
+
 def check_topic(path, types, topic, expected_type, required):
     """Whether ``topic`` is in ``types`` (topic -> message type name) with the expected type;
     CourseBagError when it has another type, or is absent and ``required``."""
@@ -204,9 +212,7 @@ def read_course_bag(path, wheel_topic=WHEEL_TOPIC, pose_topic=POSE_TOPIC,
         if progress:
             progress(total, total)
     if not wheels.stamps:
-        reasons = '; '.join('%d: %s' % (n, why) for why, n in wheels.skipped.items())
-        raise CourseBagError('%s: no usable %s message%s' % (
-            path, wheel_topic, ' (skipped %s)' % reasons if reasons else ''))
+        raise no_usable_messages(path, wheel_topic, wheels.skipped)
     skipped = dict(wheels.skipped)
     if poses.non_finite:
         skipped[NON_FINITE_POSE] = poses.non_finite

@@ -30,7 +30,7 @@ from tf2_msgs.msg import TFMessage
 
 from project1.msg import WheelSpeed
 
-from .bag_io import WHEEL_TOPIC, WHEEL_TYPE, CourseBagError, check_topic
+from .bag_io import WHEEL_TOPIC, WHEEL_TYPE, CourseBagError, check_topic, no_usable_messages
 from .frames import GroundTruthExtrinsics
 from .integration import IntegrationMethod
 from .kinematics import MecanumKinematics, RobotGeometry
@@ -196,9 +196,8 @@ def wheel_updates(in_path, inputs, odometry, wheel_topic, summary, progress=None
     if progress:
         progress(total, total)
     if summary.final_pose is None:
-        reasons = '; '.join('%d: %s' % (n, why.value) for why, n in summary.skipped.items())
-        raise CourseBagError('%s: no usable %s message%s' % (
-            in_path, wheel_topic, ' (skipped %s)' % reasons if reasons else ''))
+        raise no_usable_messages(in_path, wheel_topic,
+                                 {why.value: n for why, n in summary.skipped.items()})
 
 
 def _remove(path):

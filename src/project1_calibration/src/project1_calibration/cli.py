@@ -253,7 +253,7 @@ def calibration_report(result, table, nominal, nominal_extrinsics):
 
 
 def _write_output(path, result):
-    estimated = ', '.join(name for name in result.estimated)
+    estimated = ', '.join(result.estimated)
     held = ', '.join(name for name, e in result.estimates.items() if e.held)
     try:
         write_params_file(path, result.geometry, result.extrinsics, comment=(

@@ -82,6 +82,9 @@ class BagOutputs:
                             for topic, msg_type in OUTPUT_TYPES.items()
                             if publish_tf or topic != TF_TOPIC}
         self.written = {topic: 0 for topic in self.connections}
+        # rospy's publisher numbers a top-level header (all outputs but TFMessage have one)
+        self._numbered = {topic for topic in self.connections
+                          if 'header' in OUTPUT_TYPES[topic].__slots__}
         self.records = []  # RawMessages in publication order
         self._buffer = io.BytesIO()
         self._last_tf_stamp = None
@@ -89,7 +92,7 @@ class BagOutputs:
     def _write(self, topic, msg, stamp):
         count = self.written[topic] + 1
         self.written[topic] = count
-        if hasattr(msg, 'header'):  # what rospy's publisher does to a top-level header
+        if topic in self._numbered:
             msg.header.seq = count
         buffer = self._buffer
         buffer.seek(0)

@@ -94,7 +94,7 @@ def evaluate_bag(path, odometry=None, extrinsics=None, recompute=False, odom_top
         trajectory = _computed_trajectory(path, messages, odometry, wheel_topic,
                                           progress('odometry %s' % path))
         source = '%s integrated (%s, r=%.6f l=%.5f w=%.5f N=%.4f T=%.3f; %d poses)' % (
-            wheel_topic, odometry.method.name, *_geometry_values(odometry),
+            wheel_topic, odometry.method.name, *odometry.kinematics.geometry.as_dict().values(),
             len(trajectory.stamps))
     poses = PoseCollector()
     for message in messages:
@@ -108,12 +108,6 @@ def evaluate_bag(path, odometry=None, extrinsics=None, recompute=False, odom_top
     return BagEvaluation(evaluation, relative_error(evaluation, RELATIVE_SECONDS, 's'),
                          relative_error(evaluation, RELATIVE_METRES, 'm'), source,
                          len(poses.rows) + poses.non_finite, ground_truth.frame_id)
-
-
-def _geometry_values(odometry):
-    g = odometry.kinematics.geometry
-    return (g.wheel_radius, g.wheel_position_x, g.wheel_position_y, g.encoder_cpr,
-            g.gear_ratio)
 
 
 def report_lines(result, extrinsics):

@@ -304,10 +304,8 @@ def evaluate_main(argv=None):
     lines += ['  %s: %s' % (course.name, note) for note in course.notes]
     lines += ['', 'parameters (%s): r=%.6f l=%.5f w=%.5f N=%.4f T=%.3f; marker (%.4f, %.4f) m, '
               'yaw offset %.4f rad, time offset %.4f s' % (
-                  args.params, geometry.wheel_radius, geometry.wheel_position_x,
-                  geometry.wheel_position_y, geometry.encoder_cpr, geometry.gear_ratio,
-                  extrinsics.marker_x, extrinsics.marker_y, extrinsics.yaw_offset,
-                  extrinsics.time_offset), '']
+                  args.params, *geometry.as_dict().values(), *extrinsics.as_dict().values()),
+              '']
     print('\n'.join(lines + error_table({course.name: rows})))
     for path in plots:
         print('wrote %s' % path)

@@ -61,6 +61,9 @@ def main(argv=None):
                       else GroundTruthExtrinsics())
         inputs = message_counts(args.input)[0].get(WHEEL_TOPIC, 0)
         recorded, last_odom = message_counts(args.recorded)
+        if last_odom is None:
+            raise ValueError('%s has no %s: the odometry node published nothing (see its '
+                             'log beside the recording)' % (args.recorded, ODOM_TOPIC))
         result = evaluate_bag(args.recorded, extrinsics=extrinsics, pose_topic=POSE_TOPIC)
         written = []
         if args.plot:

@@ -125,8 +125,10 @@ class OdometryNode:
             raise ConfigError('~input_queue_size must be at least 1, got %r' % self._input_limit)
         # Updates per second at most: a backlog (a bag played at 100x) goes out at this
         # pace, which subscribers such as rosbag record (a queue of 100 per topic) keep up
-        # with, instead of in bursts they drop; 2000/s is 40 times the wheels' 49 Hz.
-        self._max_rate = _float_param('~max_rate', 2000.0)
+        # with, instead of in bursts they drop, and the node takes about half a core for
+        # it, leaving the rest to the player and the recorder. 1000/s is 20 times the
+        # wheels' 49 Hz.
+        self._max_rate = _float_param('~max_rate', 1000.0)
         if self._max_rate < 0:
             raise ConfigError('~max_rate must be 0 (no limit) or positive, got %r'
                               % self._max_rate)

@@ -12,6 +12,11 @@ Run through scripts/with_ros.sh:
 
     scripts/with_ros.sh /usr/bin/python3 bench/live_throughput.py --rates 100 200
 
+``--harness-alone`` plays the node's outputs (computed offline by odometry_from_bag, at the
+input's times) straight into rosbag record, without the node: what the player and the
+recorder let through by themselves at that rate. ``--param max_rate:=0`` and the like set
+the node's private parameters; ``--profile`` samples it with py-spy.
+
 Exits 1 when an output was lost or out of order at some rate, 2 on a usage error.
 """
 

@@ -195,15 +195,21 @@ def _load_average():
 
 # --- one run --------------------------------------------------------------------------------
 
-def run_rate(bag_path, wheel_count, rate, port, work_dir, profile=False, params=()):
+def _start_master(processes, port, work_dir):
+    """A roscore on ``port``: the environment to run things against it, and its API."""
     env = dict(os.environ, ROS_MASTER_URI='http://127.0.0.1:%d' % port,
                ROS_LOG_DIR=os.path.join(work_dir, 'ros_log'))
+    master = rosgraph.Master(CALLER, master_uri=env['ROS_MASTER_URI'])
+    processes.start('roscore', ['roscore', '-p', str(port)], env)
+    _wait(lambda: master.getPid(), 30, 'the ROS master on port %d' % port)
+    return env, master
+
+
+def run_rate(bag_path, wheel_count, rate, port, work_dir, profile=False, params=()):
     recorded = os.path.join(work_dir, 'outputs_%gx.bag' % rate)
     processes = Processes(work_dir)
-    master = rosgraph.Master(CALLER, master_uri=env['ROS_MASTER_URI'])
     try:
-        processes.start('roscore', ['roscore', '-p', str(port)], env)
-        _wait(lambda: master.getPid(), 30, 'the ROS master on port %d' % port)
+        env, master = _start_master(processes, port, work_dir)
         for name, value in params:
             subprocess.run(['rosparam', 'set', NODE + '/' + name, value], env=env, check=True)
         processes.start('node', ['roslaunch', 'project1', 'project1.launch'], env)
@@ -250,14 +256,10 @@ def run_rate(bag_path, wheel_count, rate, port, work_dir, profile=False, params=
 def run_harness_alone(outputs_bag, rate, port, work_dir):
     """The node's outputs, computed offline and recorded at their stamps, played at ``rate``
     straight into rosbag record: what the player and the recorder alone let through."""
-    env = dict(os.environ, ROS_MASTER_URI='http://127.0.0.1:%d' % port,
-               ROS_LOG_DIR=os.path.join(work_dir, 'ros_log'))
     recorded = os.path.join(work_dir, 'harness_%gx.bag' % rate)
     processes = Processes(work_dir)
-    master = rosgraph.Master(CALLER, master_uri=env['ROS_MASTER_URI'])
     try:
-        processes.start('roscore', ['roscore', '-p', str(port)], env)
-        _wait(lambda: master.getPid(), 30, 'the ROS master on port %d' % port)
+        env, _ = _start_master(processes, port, work_dir)
         recorder = processes.start(
             'record', ['rosbag', 'record', '-q', '--tcpnodelay', '-O', recorded] + list(OUTPUTS),
             env)

@@ -24,12 +24,12 @@ from project1.cfg import dynamic_recConfig
 from project1.msg import WheelSpeed
 from project1.srv import SetPose, SetPoseResponse
 
-from .frames import GroundTruthExtrinsics, compose, inverse, quaternion_from_yaw, \
+from .frames import compose, inverse, quaternion_from_yaw, \
     yaw_from_quaternion
 from .integration import IntegrationMethod
 from .kinematics import WHEELS, MecanumKinematics
 from .master_watch import MasterWatch, wait_for_master
-from .odometry import Event, Pose2D, Skip, VelocitySource, WheelOdometry
+from .odometry import Event, Pose2D, Skip, WheelOdometry
 from .odometry_messages import DEFAULT_POSE_COVARIANCE, DEFAULT_TWIST_COVARIANCE, \
     OdometryMessages, WheelSpeedMessage, covariance_matrix
 from .params_file import ParamsFileError, parse_params

@@ -25,11 +25,10 @@ import numpy as np
 from .frames import GroundTruthExtrinsics, compose, inverse
 from .integration import IntegrationMethod, integrate_twists, wrap_angle
 from .kinematics import MecanumKinematics
+from .odometry import DEFAULT_MAX_DT, DEFAULT_MAX_WHEEL_SPEED
 
 ANCHOR_WINDOW = 1.0     # s of ground truth averaged for the alignment while at rest
 COARSE_STEP = 0.5       # s between the poses a distance travelled or angle turned sums
-MAX_DT = 1.0            # s: longer wheel gaps are not integrated (WheelOdometry's max_dt)
-MAX_WHEEL_SPEED = 100.0  # rad/s: faster steps are not integrated (WheelOdometry's default)
 
 HELD_POSE = 'held poses (a pose repeating the previous message exactly)'
 REPEATED_STAMP = 'repeated ground-truth stamps'
@@ -69,7 +68,7 @@ def increasing_stamps(stamps):
 
 
 def odometry_trajectory(stamps, ticks, geometry, method=IntegrationMethod.EULER,
-                        max_dt=MAX_DT, max_wheel_speed=MAX_WHEEL_SPEED):
+                        max_dt=DEFAULT_MAX_DT, max_wheel_speed=DEFAULT_MAX_WHEEL_SPEED):
     """The pose WheelOdometry (velocities from ticks, start at 0) gives after each message,
     for a whole series at once: stamps (n,) strictly increasing, ticks (n, 4) in WHEELS order.
 

@@ -16,6 +16,13 @@ from .integration import STEPS, IntegrationMethod
 from .kinematics import WHEELS, MecanumKinematics
 
 
+# Defaults of the limits below which a step is integrated (the node's ~max_dt,
+# ~max_wheel_speed, ~time_jump_threshold; the evaluation's vectorised odometry uses them too).
+DEFAULT_MAX_DT = 1.0                # s
+DEFAULT_MAX_WHEEL_SPEED = 100.0     # rad/s at the wheel
+DEFAULT_TIME_JUMP_THRESHOLD = 1.0   # s
+
+
 class VelocitySource(enum.Enum):
     TICKS = 'ticks'  # differences of the cumulative encoder counts (the original's choice)
     RPM = 'rpm'      # the JointState velocity field, motor rad/min
@@ -114,8 +121,9 @@ class WheelOdometry:
 
     def __init__(self, kinematics=None, method=IntegrationMethod.EULER,
                  velocity_source=VelocitySource.TICKS, initial_pose=Pose2D(),
-                 wheel_names=WHEELS, max_dt=1.0, max_wheel_speed=100.0,
-                 time_jump_threshold=1.0, reset_on_time_jump=True):
+                 wheel_names=WHEELS, max_dt=DEFAULT_MAX_DT,
+                 max_wheel_speed=DEFAULT_MAX_WHEEL_SPEED,
+                 time_jump_threshold=DEFAULT_TIME_JUMP_THRESHOLD, reset_on_time_jump=True):
         for name, value in (('max_dt', max_dt), ('max_wheel_speed', max_wheel_speed),
                             ('time_jump_threshold', time_jump_threshold)):
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):

@@ -29,10 +29,11 @@ from .frames import compose, inverse, quaternion_from_yaw, \
 from .integration import IntegrationMethod
 from .kinematics import WHEELS, MecanumKinematics
 from .master_watch import MasterWatch, wait_for_master
-from .odometry import Event, Pose2D, Skip, WheelOdometry
+from .odometry import DEFAULT_MAX_DT, DEFAULT_MAX_WHEEL_SPEED, DEFAULT_TIME_JUMP_THRESHOLD, \
+    Event, Pose2D, Skip, WheelOdometry
 from .odometry_messages import DEFAULT_POSE_COVARIANCE, DEFAULT_TWIST_COVARIANCE, \
     OdometryMessages, WheelSpeedMessage, covariance_matrix
-from .params_file import ParamsFileError, parse_params
+from .params_file import GEOMETRY_KEYS, ParamsFileError, parse_params
 
 NODE_NAME = 'fw_omnidirectional_robot_node'
 SET_POSE_RESPONSE = 'a new pose has been set'
@@ -158,8 +159,7 @@ class OdometryNode:
     def _read_parameters(self):
         private = rospy.get_param('~', {})
         params = {key: private[key] for key in
-                  ('wheel_radius', 'wheel_position_x', 'wheel_position_y', 'encoder_cpr',
-                   'gear_ratio', 'ground_truth') if key in private}
+                  GEOMETRY_KEYS + ('ground_truth',) if key in private}
         try:
             geometry, self._extrinsics = parse_params(params, source='parameters')
         except ParamsFileError as error:
@@ -180,9 +180,10 @@ class OdometryNode:
                 MecanumKinematics(geometry), method=method,
                 velocity_source=rospy.get_param('~velocity_source', 'ticks'),
                 initial_pose=initial_pose, wheel_names=wheel_names,
-                max_dt=_float_param('~max_dt', 1.0),
-                max_wheel_speed=_float_param('~max_wheel_speed', 100.0),
-                time_jump_threshold=_float_param('~time_jump_threshold', 1.0),
+                max_dt=_float_param('~max_dt', DEFAULT_MAX_DT),
+                max_wheel_speed=_float_param('~max_wheel_speed', DEFAULT_MAX_WHEEL_SPEED),
+                time_jump_threshold=_float_param('~time_jump_threshold',
+                                                 DEFAULT_TIME_JUMP_THRESHOLD),
                 reset_on_time_jump=bool(rospy.get_param('~reset_on_time_jump', True)))
         except ValueError as error:
             raise ConfigError(str(error))

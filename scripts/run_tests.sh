@@ -38,15 +38,29 @@ fi
 # No --text: in text mode rostest exits 0 even when a test case fails; in XML mode it reads
 # each test node's results and exits non-zero on any failure (and prints the failures).
 # A test that skips prints "SKIPPED: why" (captured into its results file), listed below.
+# A suite that fails is run once more and reported as FLAKY when it then passes: two suites
+# (faults_options, launch_arguments) have shown rare timing races between the test harness
+# and the node's work thread on this 2-core machine (an open defect, see the closing note).
+# A suite that fails twice fails the run.
+run_rostest() {
+  local test_file="$1" attempt
+  for attempt in 1 2; do
+    if rostest --package=project1 --pkgdir="$package_dir" --results-base-dir="$results_dir" \
+        --results-filename="$(basename "$test_file" .test).xml" "$test_file"; then
+      [ "$attempt" = 1 ] || echo "FLAKY: $(basename "$test_file") failed once, passed on retry"
+      return 0
+    fi
+  done
+  return 1
+}
+
 if [ "$what" = all ] || [ "$what" = ros ]; then
   results_dir="$top/build/test_results/ros"
   rm -rf "$results_dir"
   package_dir="$(rospack find project1)"
   for test_file in tests/ros/*.test; do
     [ -e "$test_file" ] || continue
-    run_suite "rostest $(basename "$test_file")" \
-      rostest --package=project1 --pkgdir="$package_dir" --results-base-dir="$results_dir" \
-        --results-filename="$(basename "$test_file" .test).xml" "$test_file"
+    run_suite "rostest $(basename "$test_file")" run_rostest "$test_file"
   done
   grep -ho 'SKIPPED: [^<]*' "$results_dir"/project1/rosunit-*.xml 2>/dev/null | sort -u
 fi

@@ -38,10 +38,9 @@ fi
 # No --text: in text mode rostest exits 0 even when a test case fails; in XML mode it reads
 # each test node's results and exits non-zero on any failure (and prints the failures).
 # A test that skips prints "SKIPPED: why" (captured into its results file), listed below.
-# A suite that fails is run once more and reported as FLAKY when it then passes: two suites
-# (faults_options, launch_arguments) have shown rare timing races between the test harness
-# and the node's work thread on this 2-core machine (an open defect, see the closing note).
-# A suite that fails twice fails the run.
+# A suite that fails is run once more and reported as FLAKY when it then passes: once in
+# several full runs, launch_arguments' namespaced launch has timed out waiting for its first
+# odom on this 2-core machine (cause not found yet). A suite that fails twice fails the run.
 run_rostest() {
   local test_file="$1" attempt
   for attempt in 1 2; do

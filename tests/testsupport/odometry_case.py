@@ -8,6 +8,7 @@ first, anchoring, reading.
 
 import math
 import random
+import time
 import unittest
 
 import rospy
@@ -18,7 +19,7 @@ from project1.msg import WheelSpeed
 from project1.srv import SetPose
 
 from . import spec_reference as spec
-from .ros_harness import TIMEOUT, Inbox, WheelFeeder, yaw_of
+from .ros_harness import TIMEOUT, Inbox, WheelFeeder, wait_until, yaw_of
 
 TOLERANCE = 1e-9
 SET_POSE_TEXT = 'a new pose has been set'
@@ -44,6 +45,9 @@ def diagonal(values):
 
 def angle_difference(a, b):
     return abs(spec.wrap(a - b))
+
+
+QUIET = 0.2  # s without new outputs before set_pose_and_wait calls the service
 
 
 class OdometryNodeCase(unittest.TestCase):
@@ -145,8 +149,23 @@ class OdometryNodeCase(unittest.TestCase):
 
     def set_pose_and_wait(self, x, y, theta):
         """Calls set_pose; the node publishes the new pose on odom, cmd_vel (zero twist) and
-        wheels_rpm at once: waits for one more message on each and returns them."""
-        counts = [len(inbox) for inbox in (self.odom, self.cmd_vel, self.rpm)]
+        wheels_rpm at once: waits for one more message on each and returns them.
+
+        First waits until the outputs of earlier readings have all arrived (no new message
+        for QUIET s): wheels_rpm comes a hop later (through the node's own cmd_vel), and a
+        late one would be taken for set_pose's."""
+        inboxes = (self.odom, self.cmd_vel, self.rpm)
+        settled = {'counts': None, 'since': 0.0}
+
+        def quiet():
+            counts = tuple(len(inbox) for inbox in inboxes)
+            now = time.monotonic()
+            if counts != settled['counts']:
+                settled['counts'], settled['since'] = counts, now
+            return now - settled['since'] >= QUIET
+
+        wait_until(quiet, 'the outputs of earlier readings')
+        counts = [len(inbox) for inbox in inboxes]
         response = self.set_pose(x, y, theta)
         self.assertEqual(response.response, SET_POSE_TEXT)
         published = [inbox.wait_for_count(count + 1)[count] for inbox, count in

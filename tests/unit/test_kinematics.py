@@ -139,3 +139,12 @@ def test_geometry_from_mapping_keeps_the_base_for_missing_keys():
         RobotGeometry.from_mapping({'gear_ratio': 'five'})
     with pytest.raises(ValueError, match='wheel_radius'):
         RobotGeometry.from_mapping({'wheel_radius': -1})
+
+
+def test_with_half_size_sum_keeps_the_ratio_and_the_other_parameters():
+    nominal = RobotGeometry()
+    scaled = nominal.with_half_size_sum(0.35)
+    assert scaled.half_size_sum == pytest.approx(0.35)
+    assert scaled.wheel_position_x / scaled.wheel_position_y == pytest.approx(0.200 / 0.169)
+    assert scaled.length_share == pytest.approx(0.200 / 0.369)
+    assert (scaled.wheel_radius, scaled.encoder_cpr, scaled.gear_ratio) == (0.07, 42.0, 5.0)

@@ -40,6 +40,18 @@ class RobotGeometry:
         """l + w, the lever arm of the wheels' rollers about the centre."""
         return self.wheel_position_x + self.wheel_position_y
 
+    @property
+    def length_share(self):
+        """l / (l + w): the ratio a calibrated l + w is split by (SPEC section 3)."""
+        return self.wheel_position_x / self.half_size_sum
+
+    def with_half_size_sum(self, half_size_sum):
+        """This geometry with l + w set to ``half_size_sum``, split by this one's ratio
+        (only l + w shows in the kinematics, so a calibration cannot tell l from w)."""
+        share = self.length_share
+        return replace(self, wheel_position_x=share * half_size_sum,
+                       wheel_position_y=(1.0 - share) * half_size_sum)
+
     def as_dict(self):
         return {field.name: float(getattr(self, field.name)) for field in fields(self)}
 

@@ -256,16 +256,15 @@ def _identifiability(courses, geometry, hold):
 
 def _with_values(geometry, extrinsics, names, values):
     """(geometry, extrinsics) with the named fit parameters set (l, w by the nominal ratio)."""
-    g, e = {}, {}
+    e = {}
     for name, value in zip(names, values):
         if name == 'half_size_sum':
-            share = geometry.wheel_position_x / geometry.half_size_sum
-            g['wheel_position_x'], g['wheel_position_y'] = share * value, (1 - share) * value
+            geometry = geometry.with_half_size_sum(value)
         elif name == 'wheel_radius':
-            g[name] = value
+            geometry = replace(geometry, wheel_radius=value)
         else:
             e[name] = value
-    return replace(geometry, **g), replace(extrinsics, **e)
+    return geometry, replace(extrinsics, **e)
 
 
 def parameter_value(geometry, extrinsics, name):

@@ -98,7 +98,7 @@ def parameter_table(result, nominal, nominal_extrinsics):
     """Lines of the estimates table: nominal, estimate, 1-sigma, where it came from."""
     geometry = result.geometry
     estimates = dict(result.estimates)
-    share = nominal.wheel_position_x / nominal.half_size_sum
+    share = nominal.length_share
     size = estimates['half_size_sum']
     split = 'l+w split by the nominal ratio l/(l+w) = %.4f' % share
     for key, part in (('wheel_position_x', share), ('wheel_position_y', 1.0 - share)):

@@ -73,11 +73,8 @@ class RunningEstimates:
             values['encoder_cpr'] = self.encoder_cpr
         if self.radius_steps:
             values['wheel_radius'] = self.wheel_radius
-        if self.size_steps:
-            share = nominal.wheel_position_x / nominal.half_size_sum
-            values['wheel_position_x'] = share * self.half_size_sum
-            values['wheel_position_y'] = (1.0 - share) * self.half_size_sum
-        return RobotGeometry.from_mapping(values, base=nominal)
+        geometry = RobotGeometry.from_mapping(values, base=nominal)
+        return geometry.with_half_size_sum(self.half_size_sum) if self.size_steps else geometry
 
 
 class _LeastSquares:

@@ -27,13 +27,14 @@ from project1.srv import SetPose, SetPoseResponse
 from .frames import compose, inverse, quaternion_from_yaw, \
     yaw_from_quaternion
 from .integration import IntegrationMethod
-from .kinematics import WHEELS, MecanumKinematics
+from .kinematics import MecanumKinematics
 from .master_watch import MasterWatch, wait_for_master
 from .odometry import DEFAULT_MAX_DT, DEFAULT_MAX_WHEEL_SPEED, DEFAULT_TIME_JUMP_THRESHOLD, \
     Event, Pose2D, Skip, WheelOdometry
 from .odometry_messages import DEFAULT_POSE_COVARIANCE, DEFAULT_TWIST_COVARIANCE, \
     OdometryMessages, WheelSpeedMessage, covariance_matrix
-from .params_file import GEOMETRY_KEYS, ParamsFileError, parse_params
+from .ros_params import ConfigError, construct_node, number_param, robot_params, \
+    wheel_names_param
 
 NODE_NAME = 'fw_omnidirectional_robot_node'
 SET_POSE_RESPONSE = 'a new pose has been set'
@@ -44,22 +45,11 @@ JOINT_STATE_MD5 = JointState._md5sum
 PACING_SLEEP = 0.005  # s: the work thread sleeps when this far ahead of ~max_rate
 
 
-class ConfigError(ValueError):
-    pass
-
-
 def _covariance(name, default):
     try:
         return covariance_matrix(rospy.get_param(name, default), name)
     except ValueError as error:
         raise ConfigError(str(error))
-
-
-def _float_param(name, default):
-    value = rospy.get_param(name, default)
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise ConfigError('%s must be a finite number, got %r' % (name, value))
-    return float(value)
 
 
 class RateLimitedWarnings:
@@ -88,7 +78,7 @@ class OdometryNode:
         # cmd_vel -> wheels_rpm has its own lock: it shares nothing with the odometry state,
         # and waiting for the odometry lock would slow both paths down under load.
         self._rpm_lock = threading.Lock()
-        self._warnings = RateLimitedWarnings(_float_param('~warning_period', 5.0))
+        self._warnings = RateLimitedWarnings(number_param('~warning_period', 5.0))
         self._read_parameters()
 
         self._odom_pub = rospy.Publisher('odom', Odometry, queue_size=PUBLISHER_QUEUE)
@@ -121,7 +111,7 @@ class OdometryNode:
         # rospy runs a subscriber's callback in the thread that reads its socket. This one only
         # queues the message, so the socket is drained at any input rate (a bag played at
         # 200x does not overflow the player's queue) and the work thread catches up after.
-        self._input_limit = _float_param('~input_queue_size', 100000)
+        self._input_limit = number_param('~input_queue_size', 100000)
         if self._input_limit < 1:
             raise ConfigError('~input_queue_size must be at least 1, got %r' % self._input_limit)
         # Updates per second at most: a backlog (a bag played at 100x) goes out at this
@@ -129,7 +119,7 @@ class OdometryNode:
         # with, instead of in bursts they drop, and the node takes about half a core for
         # it, leaving the rest to the player and the recorder. 1000/s is 20 times the
         # wheels' 49 Hz.
-        self._max_rate = _float_param('~max_rate', 1000.0)
+        self._max_rate = number_param('~max_rate', 1000.0)
         if self._max_rate < 0:
             raise ConfigError('~max_rate must be 0 (no limit) or positive, got %r'
                               % self._max_rate)
@@ -143,10 +133,10 @@ class OdometryNode:
                                            self._queue_wheel_states, queue_size=None,
                                            tcp_nodelay=True)
         # Wall-clock period: diagnostics keep coming while a bag's /clock is paused.
-        self._diagnostics_period = _float_param('~diagnostics_period', 1.0)
+        self._diagnostics_period = number_param('~diagnostics_period', 1.0)
         threading.Thread(target=self._diagnostics_loop, daemon=True).start()
         # rospy does not register again with a restarted master; this does (0: off).
-        master_check_period = _float_param('~master_check_period', 1.0)
+        master_check_period = number_param('~master_check_period', 1.0)
         if master_check_period > 0:
             self._master_watch = MasterWatch(master_check_period)
         rospy.loginfo('odometry ready: %s integration, velocities from %s, r=%.5f l=%.5f '
@@ -157,32 +147,22 @@ class OdometryNode:
     # --- start-up -------------------------------------------------------------------------
 
     def _read_parameters(self):
-        private = rospy.get_param('~', {})
-        params = {key: private[key] for key in
-                  GEOMETRY_KEYS + ('ground_truth',) if key in private}
-        try:
-            geometry, self._extrinsics = parse_params(params, source='parameters')
-        except ParamsFileError as error:
-            raise ConfigError(str(error))
+        geometry, self._extrinsics = robot_params()
+        wheel_names = wheel_names_param()
         try:
             # Relative names: /initial_x at the top level (SPEC), the launch namespace's own
             # under ROS_NAMESPACE or a <group ns>, where project1.launch sets them.
-            initial_pose = Pose2D(_float_param('initial_x', 0.0),
-                                  _float_param('initial_y', 0.0),
-                                  _float_param('initial_theta', 0.0))
-            wheel_names = rospy.get_param('~wheel_names', list(WHEELS))
-            if not isinstance(wheel_names, list) or not all(
-                    isinstance(name, str) for name in wheel_names):
-                raise ValueError('~wheel_names must be a list of four joint names '
-                                 '(front_left, front_right, rear_left, rear_right)')
+            initial_pose = Pose2D(number_param('initial_x', 0.0),
+                                  number_param('initial_y', 0.0),
+                                  number_param('initial_theta', 0.0))
             method = IntegrationMethod.parse(rospy.get_param('~odometry_integration_type', 0))
             self._odometry = WheelOdometry(
                 MecanumKinematics(geometry), method=method,
                 velocity_source=rospy.get_param('~velocity_source', 'ticks'),
                 initial_pose=initial_pose, wheel_names=wheel_names,
-                max_dt=_float_param('~max_dt', DEFAULT_MAX_DT),
-                max_wheel_speed=_float_param('~max_wheel_speed', DEFAULT_MAX_WHEEL_SPEED),
-                time_jump_threshold=_float_param('~time_jump_threshold',
+                max_dt=number_param('~max_dt', DEFAULT_MAX_DT),
+                max_wheel_speed=number_param('~max_wheel_speed', DEFAULT_MAX_WHEEL_SPEED),
+                time_jump_threshold=number_param('~time_jump_threshold',
                                                  DEFAULT_TIME_JUMP_THRESHOLD),
                 reset_on_time_jump=bool(rospy.get_param('~reset_on_time_jump', True)))
         except ValueError as error:
@@ -417,9 +397,5 @@ def main():
     except KeyboardInterrupt:
         raise SystemExit(1)
     rospy.init_node(NODE_NAME)
-    try:
-        OdometryNode()
-    except ConfigError as error:
-        rospy.logfatal('%s: invalid parameter: %s', NODE_NAME, error)
-        raise SystemExit(2)
+    construct_node(NODE_NAME, OdometryNode)
     rospy.spin()

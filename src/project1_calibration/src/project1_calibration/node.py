@@ -6,7 +6,6 @@ pairs each JointState with a PoseStamped by header stamp; the estimates are logg
 format at shutdown and on the ``~save`` service (std_srvs/Trigger).
 """
 
-import math
 import os
 import threading
 import time
@@ -18,9 +17,9 @@ from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger, TriggerResponse
 
 from project1.frames import yaw_from_quaternion
-from project1.kinematics import WHEELS
-from project1.params_file import GEOMETRY_KEYS, ParamsFileError, parse_params, \
-    write_params_file
+from project1.params_file import write_params_file
+from project1.ros_params import ConfigError, construct_node, number_param, robot_params, \
+    wheel_names_param
 
 from .running import MIN_STEPS, Rejection, RunningCalibration
 
@@ -28,17 +27,6 @@ DEFAULT_OUTPUT = 'project1_calibration.yaml'
 # Rejections worth a word in the periodic log (SHORT and FIRST are normal operation).
 REPORTED = (Rejection.HELD_POSE, Rejection.DROPOUT, Rejection.MALFORMED,
             Rejection.NON_FINITE_POSE, Rejection.OLD_STAMP)
-
-
-class ConfigError(ValueError):
-    pass
-
-
-def _number(name, default):
-    value = rospy.get_param(name, default)
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise ConfigError('%s must be a finite number, got %r' % (name, value))
-    return float(value)
 
 
 def describe(estimates, nominal):
@@ -69,27 +57,18 @@ def describe(estimates, nominal):
 class CalibrationNode:
     def __init__(self):
         self._lock = threading.Lock()
-        private = rospy.get_param('~', {})
-        params = {key: private[key] for key in GEOMETRY_KEYS + ('ground_truth',)
-                  if key in private}
+        self._nominal, self._extrinsics = robot_params()
+        limits = {name: number_param('~' + name, default) for name, default in (
+            ('min_interval', 0.1), ('max_interval', 0.5), ('min_speed', 0.03),
+            ('min_turn_rate', 0.1), ('min_rpm', 100.0))}
         try:
-            self._nominal, self._extrinsics = parse_params(params, source='parameters')
-            wheel_names = rospy.get_param('~wheel_names', list(WHEELS))
-            if not isinstance(wheel_names, list) or not all(isinstance(n, str)
-                                                            for n in wheel_names):
-                raise ConfigError('~wheel_names must be a list of four joint names')
             self._calibration = RunningCalibration(
-                self._nominal, self._extrinsics, wheel_names=wheel_names,
-                min_interval=_number('~min_interval', 0.1),
-                max_interval=_number('~max_interval', 0.5),
-                min_speed=_number('~min_speed', 0.03),
-                min_turn_rate=_number('~min_turn_rate', 0.1),
-                min_rpm=_number('~min_rpm', 100.0))
-            slop = _number('~slop', 0.01)
-            queue_size = int(_number('~queue_size', 100))
-            self._print_period = _number('~print_period', 2.0)
-        except (ParamsFileError, ValueError) as error:
+                self._nominal, self._extrinsics, wheel_names=wheel_names_param(), **limits)
+        except ValueError as error:  # signs and min_interval < max_interval
             raise ConfigError(str(error))
+        slop = number_param('~slop', 0.01)
+        queue_size = int(number_param('~queue_size', 100))
+        self._print_period = number_param('~print_period', 2.0)
         self._output = os.path.abspath(os.path.expanduser(
             str(rospy.get_param('~output', DEFAULT_OUTPUT))))
         self._pairs = 0
@@ -161,9 +140,5 @@ class CalibrationNode:
 
 def main():
     rospy.init_node('calibration_node')
-    try:
-        CalibrationNode()
-    except ConfigError as error:
-        rospy.logfatal('calibration_node: invalid parameter: %s', error)
-        raise SystemExit(2)
+    construct_node('calibration_node', CalibrationNode)
     rospy.spin()

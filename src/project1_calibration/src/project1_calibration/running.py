@@ -7,8 +7,10 @@ The original calibration node's estimators, with its formulas (seed document) do
   an average of per-step ratios is biased;
 - r from the body velocity against the wheel speeds (R = 4 Vx / (sum of u)), and l+w from
   the turn rate (omega = r / (4 (l+w)) * (-u_fl + u_fr - u_rl + u_rr)), both as running
-  least squares through the origin. The wheel speeds come from ticks, so what the ground
-  truth determines is r/N (SPEC section 4); r is that times the running N.
+  least squares through the origin of the ground truth's twist against the twist
+  ``MecanumKinematics`` gives for a unit robot (r = N = l+w = 1). The wheel speeds come
+  from ticks, so what the ground truth determines is r/N (SPEC section 4); r is that times
+  the running N.
 - the body velocities from the ground truth are differences of two poses (the base pose
   under the marker, through the extrinsics) over at least ``min_interval`` seconds, rotated
   into the body frame at the mid heading, the yaw difference wrapped. The original's radius
@@ -26,7 +28,8 @@ from dataclasses import dataclass
 
 from project1.frames import GroundTruthExtrinsics
 from project1.integration import wrap_angle
-from project1.kinematics import SECONDS_PER_MINUTE, TWO_PI, WHEELS, RobotGeometry
+from project1.kinematics import SECONDS_PER_MINUTE, TWO_PI, WHEELS, MecanumKinematics, \
+    RobotGeometry
 from project1.odometry import WheelReader
 
 MIN_STEPS = 20  # informative steps before an estimate is given
@@ -118,8 +121,11 @@ class RunningCalibration:
         # min_rpm as a tick rate at the nominal N (ticks, unlike rpm, are not noisy)
         self._min_ticks_per_second = min_rpm * self.nominal.encoder_cpr / (
             TWO_PI * SECONDS_PER_MINUTE)
-        # ticks -> (wheel speed times N): the ground truth sees r/N, never r and N apart
-        self._unit_per_tick = TWO_PI / self.nominal.gear_ratio
+        # The ground truth sees r/N and (r/N)/(l+w), never r, N and l+w apart: the slopes of
+        # its twist against a unit robot's (r = N = l+w = 1, the nominal T) are these two.
+        self._unit_robot = MecanumKinematics(RobotGeometry(
+            wheel_radius=1.0, wheel_position_x=0.5, wheel_position_y=0.5, encoder_cpr=1.0,
+            gear_ratio=self.nominal.gear_ratio))
         self._ticks = [0.0] * 4
         self._rpm_time = [0.0] * 4
         self._radius = _LeastSquares()
@@ -216,16 +222,14 @@ class RunningCalibration:
         dx, dy = end[0] - start[0], end[1] - start[1]
         vx, vy = (c * dx + s * dy) / gt_dt, (-s * dx + c * dy) / gt_dt
         omega = turn / gt_dt
-        # wheel speeds times N (rad/s * counts): u_i * N = dticks * 2 pi / (T dt)
-        u = [d * self._unit_per_tick / wheel_dt for d in tick_delta]
-        forward = 0.25 * (u[0] + u[1] + u[2] + u[3])
-        lateral = 0.25 * (-u[0] + u[1] + u[2] - u[3])
-        rotation = -u[0] + u[1] - u[2] + u[3]
+        unit = self._unit_robot
+        forward, lateral, rotation = unit.twist_from_wheels(
+            *(unit.wheel_speed_from_ticks(d, wheel_dt) for d in tick_delta))
         ratio = nominal.wheel_radius / nominal.encoder_cpr
         radius = ratio * math.hypot(forward, lateral) >= self.min_speed
         if radius:
             self._radius.add(((forward, vx), (lateral, vy)))
-        size = ratio * abs(rotation) / (4.0 * nominal.half_size_sum) >= self.min_turn_rate
+        size = ratio * abs(rotation) / nominal.half_size_sum >= self.min_turn_rate
         if size:
             self._turn.add(((rotation, omega),))
         return StepUse(cpr, radius, size)
@@ -237,9 +241,9 @@ class RunningCalibration:
             if cpr_steps >= MIN_STEPS and rpm_time > 0 else math.nan
         ratio = self._radius.slope
         cpr_used = cpr if cpr_steps else self.nominal.encoder_cpr
-        turn = self._turn.slope  # = (r/N) / (4 (l+w))
+        turn = self._turn.slope  # = (r/N) / (l+w)
         usable_ratio = self._radius.count >= MIN_STEPS and ratio > 0.0
-        size = ratio / (4.0 * turn) \
+        size = ratio / turn \
             if usable_ratio and self._turn.count >= MIN_STEPS and turn > 0.0 \
             else math.nan
         return RunningEstimates(

@@ -25,10 +25,10 @@ import warnings
 
 import numpy as np
 import rosbag
-import rosgraph
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from live_throughput import NODE, BenchError, Processes, _subscribers, _wait  # noqa: E402
+from ros_processes import (  # noqa: E402
+    BenchError, Processes, start_master, start_odometry_node, wait_for)
 
 REPO_ROOT = pathlib.Path(__file__).resolve().parent.parent
 DEFAULT_BAG = REPO_ROOT.parent / 'shared' / 'bags' / 'bag2.bag'
@@ -104,22 +104,18 @@ class LatencyProbe:
 
 def measure(bag=DEFAULT_BAG, rates=(1.0, 20.0), seconds=20.0, port=11461, work_dir=None):
     work_dir = work_dir or tempfile.mkdtemp(prefix='latency_bench_')
-    uri = 'http://127.0.0.1:%d' % port
-    env = dict(os.environ, ROS_MASTER_URI=uri, ROS_LOG_DIR=os.path.join(work_dir, 'ros_log'))
-    os.environ.update(ROS_MASTER_URI=uri, ROS_LOG_DIR=env['ROS_LOG_DIR'])
     processes = Processes(work_dir)
-    master = rosgraph.Master(CALLER, master_uri=uri)
     results = []
     try:
-        processes.start('roscore', ['roscore', '-p', str(port)], env)
-        _wait(lambda: master.getPid(), 30, 'the ROS master on port %d' % port)
-        processes.start('node', ['roslaunch', 'project1', 'project1.launch'], env)
-        _wait(lambda: NODE in _subscribers(master, '/wheel_states'), 30, 'the odometry node')
+        env, master = start_master(processes, port, work_dir, CALLER)
+        start_odometry_node(processes, env, master)
+        # this process's rospy talks to that master too
+        os.environ.update(ROS_MASTER_URI=env['ROS_MASTER_URI'], ROS_LOG_DIR=env['ROS_LOG_DIR'])
         import rospy
         rospy.init_node(CALLER.lstrip('/'), disable_signals=True)
         probe = LatencyProbe()
-        _wait(lambda: probe.publisher.get_num_connections() >= 1
-              and probe.subscriber.get_num_connections() >= 1, 30, 'connections to the node')
+        wait_for(lambda: probe.publisher.get_num_connections() >= 1
+                 and probe.subscriber.get_num_connections() >= 1, 30, 'connections to the node')
         shift = rospy.Duration(0)
         for rate in rates:
             # at most ``seconds`` of wall time per rate

@@ -24,9 +24,7 @@ import argparse
 import os
 import pathlib
 import shutil
-import signal
 import socket
-import subprocess
 import sys
 import tempfile
 import time
@@ -34,25 +32,21 @@ import xmlrpc.client
 
 import genpy
 import rosbag
-import rosgraph
 
 from project1.bag_io import POSE_TOPIC, WHEEL_TOPIC
 from project1.odometry import WheelReader
 from project1.offline import odometry_for, odometry_from_bag
 from project1.progress import ProgressLine
+from ros_processes import NODE, BenchError, Processes, start_master, start_odometry_node, \
+    subscribers, wait_for
 
 REPO_ROOT = pathlib.Path(__file__).resolve().parent.parent
 DEFAULT_BAGS = [REPO_ROOT.parent / 'shared' / 'bags' / name for name in ('bag1.bag', 'bag2.bag')]
-NODE = '/fw_omnidirectional_robot_node'
 # The outputs: one message on each per wheel message in.
 OUTPUTS = ('/odom', '/cmd_vel', '/tf', '/wheels_rpm')
 DIAGNOSTICS = '/diagnostics'  # the node's own counts: what it received and published
 SEAM = 0.02  # seconds between the last message of a part and the first of the next
 CALLER = '/live_throughput'
-
-
-class BenchError(RuntimeError):
-    pass
 
 
 # --- the long bag ---------------------------------------------------------------------------
@@ -128,56 +122,6 @@ def _free_port():
         return s.getsockname()[1]
 
 
-class Processes:
-    """Child processes, each in its own process group, stopped in reverse order."""
-
-    def __init__(self, log_dir):
-        self.log_dir = log_dir
-        self.children = []
-
-    def start(self, name, command, env):
-        log = open(os.path.join(self.log_dir, name + '.log'), 'w')
-        child = subprocess.Popen(command, stdout=log, stderr=subprocess.STDOUT, env=env,
-                                 start_new_session=True)
-        self.children.append((name, child, log))
-        return child
-
-    def stop(self, child, timeout=15.0):
-        if child.poll() is None:
-            os.killpg(child.pid, signal.SIGINT)
-            try:
-                child.wait(timeout)
-            except subprocess.TimeoutExpired:
-                os.killpg(child.pid, signal.SIGKILL)
-                child.wait()
-
-    def stop_all(self):
-        for _, child, log in reversed(self.children):
-            self.stop(child)
-            log.close()
-        self.children = []
-
-
-def _wait(condition, timeout, what):
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        try:
-            if condition():
-                return
-        except (OSError, xmlrpc.client.Error, rosgraph.MasterException):
-            pass
-        time.sleep(0.2)
-    raise BenchError('timed out after %.0f s waiting for %s' % (timeout, what))
-
-
-def _subscribers(master, topic):
-    _, subscribers, _ = master.getSystemState()
-    for name, nodes in subscribers:
-        if name == topic:
-            return nodes
-    return []
-
-
 def _node_pid(master):
     return xmlrpc.client.ServerProxy(master.lookupNode(NODE)).getPid(CALLER)[2]
 
@@ -195,30 +139,17 @@ def _load_average():
 
 # --- one run --------------------------------------------------------------------------------
 
-def _start_master(processes, port, work_dir):
-    """A roscore on ``port``: the environment to run things against it, and its API."""
-    env = dict(os.environ, ROS_MASTER_URI='http://127.0.0.1:%d' % port,
-               ROS_LOG_DIR=os.path.join(work_dir, 'ros_log'))
-    master = rosgraph.Master(CALLER, master_uri=env['ROS_MASTER_URI'])
-    processes.start('roscore', ['roscore', '-p', str(port)], env)
-    _wait(lambda: master.getPid(), 30, 'the ROS master on port %d' % port)
-    return env, master
-
-
 def run_rate(bag_path, wheel_count, rate, port, work_dir, profile=False, params=()):
     recorded = os.path.join(work_dir, 'outputs_%gx.bag' % rate)
     processes = Processes(work_dir)
     try:
-        env, master = _start_master(processes, port, work_dir)
-        for name, value in params:
-            subprocess.run(['rosparam', 'set', NODE + '/' + name, value], env=env, check=True)
-        processes.start('node', ['roslaunch', 'project1', 'project1.launch'], env)
-        _wait(lambda: NODE in _subscribers(master, WHEEL_TOPIC), 30, 'the odometry node')
+        env, master = start_master(processes, port, work_dir, CALLER)
+        start_odometry_node(processes, env, master, params)
         recorder = processes.start(
             'record', ['rosbag', 'record', '-q', '--tcpnodelay', '-O', recorded, DIAGNOSTICS]
             + list(OUTPUTS),
             env)
-        _wait(lambda: all(any(n.startswith('/record') for n in _subscribers(master, topic))
+        wait_for(lambda: all(any(n.startswith('/record') for n in subscribers(master, topic))
                           for topic in OUTPUTS), 30, 'rosbag record')
         pid = _node_pid(master)
         if profile:
@@ -259,7 +190,7 @@ def run_harness_alone(outputs_bag, rate, port, work_dir):
     recorded = os.path.join(work_dir, 'harness_%gx.bag' % rate)
     processes = Processes(work_dir)
     try:
-        env, _ = _start_master(processes, port, work_dir)
+        env, _ = start_master(processes, port, work_dir, CALLER)
         recorder = processes.start(
             'record', ['rosbag', 'record', '-q', '--tcpnodelay', '-O', recorded] + list(OUTPUTS),
             env)

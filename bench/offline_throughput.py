@@ -41,7 +41,8 @@ def best_of(repeats, function):
     return best, result
 
 
-def _bag_facts(path):
+def bag_facts(path):
+    """(duration in s, messages, wheel messages) of a bag."""
     with rosbag.Bag(str(path)) as bag:
         return (bag.get_end_time() - bag.get_start_time(), bag.get_message_count(),
                 bag.get_message_count(topic_filters=[WHEEL_TOPIC]))
@@ -81,7 +82,7 @@ def _rosbag_write(source, out):
 
 
 def measure_bag(path, work_dir, repeats):
-    duration, messages, wheels = _bag_facts(path)
+    duration, messages, wheels = bag_facts(path)
     out = os.path.join(work_dir, 'offline_%s' % os.path.basename(str(path)))
     env = dict(os.environ, PYTHONDONTWRITEBYTECODE='1')
     process, _ = best_of(repeats, lambda: subprocess.run(

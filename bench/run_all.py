@@ -86,7 +86,7 @@ def run_live(work_dir):
     wheel_count = live_throughput.build_long_bag(bag_path, bags * 2)
     out = io.StringIO()
     out.write('bag: bag1 + bag2 joined twice: %d wheel messages, %.1f s of recording\n'
-              % (wheel_count, 2 * sum(offline_throughput._bag_facts(b)[0] for b in bags)))
+              % (wheel_count, 2 * sum(offline_throughput.bag_facts(b)[0] for b in bags)))
     highest = None
     for rate in LIVE_RATES:
         result = live_throughput.run_rate(bag_path, wheel_count, rate, next(PORTS), work_dir)

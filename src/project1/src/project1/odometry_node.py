@@ -24,8 +24,8 @@ from project1.cfg import dynamic_recConfig
 from project1.msg import WheelSpeed
 from project1.srv import SetPose, SetPoseResponse
 
-from .frames import compose, inverse, quaternion_from_yaw, \
-    yaw_from_quaternion
+from .alignment import FirstPoseAlignment
+from .frames import quaternion_from_yaw, yaw_from_quaternion
 from .integration import IntegrationMethod
 from .kinematics import MecanumKinematics
 from .master_watch import MasterWatch, wait_for_master
@@ -89,7 +89,6 @@ class OdometryNode:
         # it wraps each transform in a new TFMessage; this one is prepared once.
         self._tf_pub = rospy.Publisher('/tf', TFMessage, queue_size=PUBLISHER_QUEUE) \
             if self._publish_tf else None
-        self._static_tf = None
         self._last_output_stamp = None
         self._prepare_messages()
 
@@ -102,7 +101,13 @@ class OdometryNode:
 
         self._reconfigure = ReconfigureServer(dynamic_recConfig, self._on_reconfigure)
         self._service = rospy.Service('set_pose', SetPose, self._on_set_pose)
+        # world -> odom once the first ground-truth pose and the odometry at its stamp are
+        # both known (project1.alignment); None when not asked for or sent
+        self._alignment = None
         if self._align_to_ground_truth:
+            self._alignment = FirstPoseAlignment(self._extrinsics)
+            self._alignment_header = None  # stamp and frame of the first ground truth
+            self._static_tf = tf2_ros.StaticTransformBroadcaster()
             self._ground_truth_sub = rospy.Subscriber(
                 self._ground_truth_topic, PoseStamped, self._on_first_ground_truth,
                 queue_size=1)
@@ -267,6 +272,10 @@ class OdometryNode:
         self._last_output_stamp = stamp
         self._twist_pub.publish(messages.twist)
         self._published += 1
+        if self._alignment is not None:
+            world = self._alignment.add_odometry(stamp.to_sec(), (x, y, theta))
+            if world is not None:
+                self._send_alignment(world)
 
     def _on_cmd_vel(self, msg):
         linear, angular = msg.twist.linear, msg.twist.angular
@@ -319,28 +328,40 @@ class OdometryNode:
         return config
 
     def _on_first_ground_truth(self, msg):
-        """Static world -> odom so that the odometry starts on the first ground-truth pose."""
+        """The first finite ground-truth pose: world -> odom goes out now, or once the
+        odometry reaches its stamp."""
         p, q = msg.pose.position, msg.pose.orientation
         marker = (p.x, p.y, float(yaw_from_quaternion(q.x, q.y, q.z, q.w)))
         if not all(math.isfinite(v) for v in marker):
             self._warnings.warn('ground_truth', 'ground truth pose with NaN ignored')
             return
         self._ground_truth_sub.unregister()
-        base = self._extrinsics.base_from_marker(marker)
-        initial = self._odometry.initial_pose
-        wx, wy, wt = compose(base, inverse((initial.x, initial.y, initial.theta)))
+        with self._lock:
+            if self._alignment is None or self._alignment_header is not None:
+                return  # a message that came in while unregistering
+            self._alignment_header = (msg.header.stamp, msg.header.frame_id or self._world_frame)
+            world = self._alignment.add_ground_truth(msg.header.stamp.to_sec(), marker)
+            if world is not None:
+                self._send_alignment(world)
+
+    def _send_alignment(self, world):
+        """The static world -> odom; called with the lock held, once."""
+        alignment, self._alignment = self._alignment, None
+        stamp, frame = self._alignment_header
+        wx, wy, wt = world
         transform = TransformStamped()
-        transform.header.stamp = msg.header.stamp
-        transform.header.frame_id = msg.header.frame_id or self._world_frame
+        transform.header.stamp = stamp
+        transform.header.frame_id = frame
         transform.child_frame_id = self._odom_frame
-        transform.transform.translation.x = float(wx)
-        transform.transform.translation.y = float(wy)
-        _, _, qz, qw = quaternion_from_yaw(float(wt))
+        transform.transform.translation.x = wx
+        transform.transform.translation.y = wy
+        _, _, qz, qw = quaternion_from_yaw(wt)
         transform.transform.rotation.z, transform.transform.rotation.w = qz, qw
-        self._static_tf = tf2_ros.StaticTransformBroadcaster()
         self._static_tf.sendTransform(transform)
-        rospy.loginfo('%s -> %s aligned to the first ground-truth pose (%.3f, %.3f, %.3f)',
-                      transform.header.frame_id, self._odom_frame, wx, wy, wt)
+        rospy.loginfo('%s -> %s = (%.3f, %.3f, %.3f): the odometry pose (%.3f, %.3f, %.3f) at '
+                      'the first ground-truth stamp %.3f put on its pose (%.3f, %.3f, %.3f)',
+                      frame, self._odom_frame, wx, wy, wt, *alignment.odom_pose,
+                      stamp.to_sec(), *alignment.base_pose)
 
     def _diagnostics_loop(self):
         while not rospy.is_shutdown():

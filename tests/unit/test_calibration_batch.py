@@ -69,7 +69,8 @@ def test_course_like_pair_is_recovered(seed, noise):
     assert_recovered(result)
     table = comparison(result)
     for rows in table.values():
-        assert rows[CALIBRATED][min(rows[CALIBRATED])].rmse < 0.005
+        # what is left is the estimates' and the ticks' error, growing with the noise
+        assert rows[CALIBRATED][min(rows[CALIBRATED])].rmse < 0.002 + 0.003 * noise
         assert rows[NOMINAL][min(rows[NOMINAL])].rmse > 0.02
 
 

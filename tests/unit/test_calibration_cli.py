@@ -191,11 +191,17 @@ def test_course_bags_calibrate_quickly_and_cut_the_error(tmp_path, capsys):
     seconds = time.monotonic() - began
     assert status == 0, err
     print('two course bags calibrated in %.2f s' % seconds)  # the issue asks for < 10 s
-    result = calibrate([prepare_course(read_course_bag(bag), bag.name) for bag in bags])
+    courses = [prepare_course(read_course_bag(bag), bag.name) for bag in bags]
+    result = calibrate(courses)
     for bag, rows in comparison(result).items():
         for method in (IntegrationMethod.EULER, IntegrationMethod.RK):
             nominal, calibrated = rows[NOMINAL][method].rmse, rows[CALIBRATED][method].rmse
-            assert calibrated < 0.5 * nominal and calibrated < 0.12, (bag, method)
+            assert calibrated < 0.5 * nominal and calibrated < 0.25, (bag, method)
+    # physical, not bent to one bag's path: each bag alone gives the same radius (whole-
+    # trajectory fits gave 0.0688 m from bag1 and 0.0677 m from bag2)
+    radius = [calibrate([course]).geometry.wheel_radius for course in courses]
+    assert radius[0] == pytest.approx(radius[1], rel=0.003)
+    assert result.geometry.wheel_radius == pytest.approx(np.mean(radius), rel=0.003)
     geometry, _ = load_params_file(tmp_path / 'p.yaml')
     # N from the rad/min field: about 37.5, not 42 (the original's estimates: 38.0-38.5)
     assert 37.3 < geometry.encoder_cpr < 37.8

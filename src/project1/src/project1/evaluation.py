@@ -1,8 +1,8 @@
 """Odometry against ground truth: the one evaluation of the workspace (no ROS).
 
 An odometry ``Trajectory`` (wheel clock, odom frame) is compared with the OptiTrack marker
-poses through ``GroundTruthExtrinsics`` (the node's ~align_to_ground_truth world -> odom
-uses the first pose alone, with the initial pose in place of the odometry at that time):
+poses through ``GroundTruthExtrinsics`` (the node's ~align_to_ground_truth world -> odom,
+project1.alignment, uses the first pose alone, without the averaging below):
 
 - odom is aligned to the world by the first ground-truth pose (the base pose under the
   marker, composed with the inverse of the odometry pose at that time). While the robot

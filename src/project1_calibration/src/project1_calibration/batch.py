@@ -7,19 +7,24 @@ identifiable; N is separable only through the rad/min field):
    and rpm integrals over windows of ``CPR_WINDOW`` seconds, a ratio of sums after a
    median/MAD outlier cut. The field lags the ticks (~60 ms) but the window sums telescope,
    so the lag cancels.
-2. Nonlinear least-squares fits (scipy least_squares, soft-L1 loss) of the odometry
-   trajectories to the ground truth, jointly over all bags; the residuals are
-   project1.evaluation's errors (each trajectory starts on its first ground-truth pose
-   through the extrinsics), so the fits minimise what the evaluation reports:
+2. Nonlinear least-squares fits (scipy least_squares, soft-L1 loss) of the odometry to the
+   ground truth, jointly over all bags, over windows of the bags, each aligned on its own
+   first ground-truth pose; the residuals are project1.evaluation's errors, so a window's
+   fit minimises what the evaluation reports on that window:
    a. the ground-truth extrinsics (marker x, y in base_link, yaw offset, time offset) over
-      windows of ``WINDOW`` seconds, each aligned on its own first pose: there they show
-      directly (the direction of motion against the marker's yaw, the lever arm in turns,
-      the timing of every start and stop), and no drift builds up that they could absorb.
-      Fitted over whole bags they absorb it: a 0.3 s clock offset on bag2 alone, a yaw
-      offset 0.03 rad off; on held-out thirds of bag1 and bag2 the windowed extrinsics
-      gave 0.036 m RMSE against 0.051 m.
-   b. r (N fixed at its estimate) and l+w over the whole trajectories, the extrinsics
-      fixed: these set how the odometry drifts over a bag.
+      windows of ``WINDOW`` seconds: there they show directly (the direction of motion
+      against the marker's yaw, the lever arm in turns, the timing of every start and
+      stop), and no drift builds up that they could absorb. Fitted over whole bags they
+      absorb it: a 0.3 s clock offset on bag2 alone, a yaw offset 0.03 rad off.
+   b. r (N fixed at its estimate) and l+w, the extrinsics fixed, over windows of
+      ``SCALE_WINDOW`` seconds starting every ``SCALE_WINDOW_STEP`` seconds (so that every
+      turn is seen whole, whatever the cut): a window's distances show r and its turns
+      l+w, while the yaw the wheels do not see (the real robot turns by ~0.02 rad per metre
+      sideways) has no time to bend the path. Over whole bags r and l+w absorb that bending
+      and depend on the bag: r 0.0688 m from bag1 alone, 0.0677 m from bag2, against
+      0.0672 / 0.0674 m from their windows. The windows agree with three local
+      measurements of the same bags: rest-to-rest distances of bag1 (r 0.0674 m), the
+      heading change across bag2's turns and the per-step running estimators (l+w 0.361 m).
 
 Parameters the data cannot determine (too little translation or rotation, no rad/min
 field, no ground truth) are held at their nominal (or given) values, with the reason.
@@ -56,6 +61,8 @@ ROBUST_SCALE = 0.05       # m: residuals beyond this are weighted down (soft L1)
 FD_STEP = 1e-3            # finite-difference step in units of each parameter's scale
 MAX_NFEV = 100
 WINDOW = 2.0              # s: the extrinsics are fitted over windows this long
+SCALE_WINDOW = 16.0       # s: r and l+w are fitted over windows this long ...
+SCALE_WINDOW_STEP = 2.0   # s: ... starting this often (overlapping)
 WINDOW_MARGIN = 0.5       # s of odometry beyond a window's ground truth (the offset's bound)
 MIN_WINDOW_SAMPLES = 20   # ground-truth samples a window needs
 
@@ -349,9 +356,9 @@ def _correlation_time(residuals, lengths):
     return total / weight if weight else 1.0
 
 
-def _covariance(result, fit):
+def _covariance(result, fit, overlap):
     """1-sigma covariance of the fit values: Gauss-Newton with robust weights, scaled for
-    correlated residuals."""
+    correlated residuals and for ``overlap`` (how many windows see each sample)."""
     jac = result.jac  # least_squares scales it by the loss's weights already
     m, n = jac.shape
     z = (result.fun / ROBUST_SCALE) ** 2
@@ -362,11 +369,12 @@ def _covariance(result, fit):
         inverse = np.linalg.inv(jac.T @ jac)
     except np.linalg.LinAlgError:
         inverse = np.linalg.pinv(jac.T @ jac)
-    return inverse * variance * tau * np.outer(fit.scale, fit.scale), tau
+    return inverse * variance * tau * overlap * np.outer(fit.scale, fit.scale), tau
 
 
-def _windows(course, geometry):
-    """The course cut into WINDOW pieces that move and have ground truth, each a Course
+def _windows(course, geometry, length, step):
+    """Pieces of ``length`` s of the course, starting every ``step`` s, that move and have
+    ground truth, each a Course
     (aligned on its own first ground-truth pose when fitted). A piece's odometry reaches
     WINDOW_MARGIN beyond its ground truth on both sides, so that no time offset within the
     bounds compares a sample with odometry held at a piece's end."""
@@ -374,9 +382,9 @@ def _windows(course, geometry):
     trajectory = odometry_trajectory(course.stamps, course.ticks, geometry, FIT_METHOD)
     pieces = []
     for begin in np.arange(course.stamps[0] + WINDOW_MARGIN,
-                           course.stamps[-1] - WINDOW_MARGIN - 0.5 * WINDOW,
-                           WINDOW):
-        end = begin + WINDOW
+                           course.stamps[-1] - WINDOW_MARGIN - 0.5 * length,
+                           step):
+        end = begin + length
         wheel = (course.stamps >= begin - WINDOW_MARGIN) & (course.stamps <= end + WINDOW_MARGIN)
         truth = (gt.stamps >= begin) & (gt.stamps <= end)
         inside = (trajectory.stamps >= begin) & (trajectory.stamps <= end)
@@ -392,9 +400,10 @@ def _windows(course, geometry):
     return pieces
 
 
-def _fit(result, courses, geometry, extrinsics, names):
-    """(values, 1-sigma, the _TrajectoryFit) of ``names`` fitted to ``courses``; counts,
-    time and warnings go into ``result``."""
+def _fit(result, courses, geometry, extrinsics, names, overlap=1.0):
+    """(values, 1-sigma, the _TrajectoryFit) of ``names`` fitted to ``courses`` (``overlap``:
+    how many of them see each ground-truth sample); counts, time and warnings go into
+    ``result``."""
     fit = _TrajectoryFit(courses, geometry, extrinsics, names)
     began = time.monotonic()
     solution = least_squares(fit.residuals, np.zeros(len(names)), jac=fit.jacobian,
@@ -404,7 +413,7 @@ def _fit(result, courses, geometry, extrinsics, names):
     result.fit_iterations += int(solution.nfev)
     result.fit_evaluations += fit.evaluations
     values = fit.values(solution.x)
-    covariance, result.correlation_time = _covariance(solution, fit)
+    covariance, result.correlation_time = _covariance(solution, fit, overlap)
     for p, value in zip(fit.parameters, values):
         low, high = p.bounds
         if min(value - low, high - value) < 1e-6 * (high - low):
@@ -415,6 +424,24 @@ def _fit(result, courses, geometry, extrinsics, names):
         result.warnings.append('the trajectory fit stopped without converging: %s'
                                % solution.message)
     return values, np.sqrt(np.clip(np.diag(covariance), 0.0, None)), fit
+
+
+def _fit_windowed(result, courses, geometry, extrinsics, names, keep, length, step, why):
+    """Fits ``names`` over the courses cut into windows of ``length`` s every ``step`` s (a
+    course too short for one goes in whole); stores the estimates of ``keep`` in
+    ``result`` and returns (geometry, extrinsics) with them set. The other names are
+    provisional: a later stage fits them where they show best."""
+    pieces = []
+    for course in courses:
+        pieces += _windows(course, geometry, length, step) or [course]
+    values, sigma, _ = _fit(result, pieces, geometry, extrinsics, names, length / step)
+    every = '' if step == length else ' every %g s' % step
+    source = 'fit to the ground truth over %d windows of %g s%s (%s)' % (len(pieces), length,
+                                                                       every, why)
+    for name in keep:
+        k = names.index(name)
+        result.estimates[name] = Estimate(float(values[k]), float(sigma[k]), source)
+    return _with_values(geometry, extrinsics, keep, [values[names.index(name)] for name in keep])
 
 
 @dataclass
@@ -472,27 +499,17 @@ def calibrate(courses, nominal=None, nominal_extrinsics=None, hold=()):
     for name, reason in held.items():
         estimates[name] = Estimate(parameter_value(geometry, extrinsics, name), 0.0,
                                    'held: ' + reason, True)
-    source = 'trajectory fit to the ground truth of %d bag(s)' % len(with_truth)
     local = [name for name in names if name in EXTRINSIC_NAMES]
     if local:
-        # The extrinsics are seen directly over a few seconds; over whole bags they can also
-        # pose as a share of the odometry's drift (on bag2 alone a 0.3 s clock offset).
-        windows = [piece for course in with_truth for piece in _windows(course, geometry)]
-        if windows:
-            values, sigma, _ = _fit(result, windows, geometry, extrinsics, names)
-            window_source = ('fit to the ground truth over %d windows of %g s (no drift to '
-                             'absorb)' % (len(windows), WINDOW))
-            for name in local:
-                k = names.index(name)
-                extrinsics = replace(extrinsics, **{name: float(values[k])})
-                estimates[name] = Estimate(float(values[k]), float(sigma[k]), window_source)
-            names = [name for name in names if name not in local]
+        geometry, extrinsics = _fit_windowed(result, with_truth, geometry, extrinsics, names,
+                                             local, WINDOW, WINDOW, 'no drift to absorb')
+        names = [name for name in names if name not in local]
     if names:
-        values, sigma, fit = _fit(result, with_truth, geometry, extrinsics, names)
-        for p, value, s in zip(fit.parameters, values, sigma):
-            estimates[p.name] = Estimate(float(value), float(s), source +
-                                         (radius_note if p.name == 'wheel_radius' else ''))
-        geometry, extrinsics = _with_values(geometry, extrinsics, names, values)
+        geometry, extrinsics = _fit_windowed(
+            result, with_truth, geometry, extrinsics, names, names, SCALE_WINDOW,
+            SCALE_WINDOW_STEP, 'the yaw the wheels miss has no time to bend the path')
+        if 'wheel_radius' in names and radius_note:
+            estimates['wheel_radius'].source += radius_note
     result.geometry, result.extrinsics = geometry, extrinsics
     _check_anything_estimated(result)
     return result

@@ -1,0 +1,96 @@
+#!/usr/bin/env python3
+"""Held-out check of the batch calibrator on recorded bags.
+
+Each bag is cut into --parts pieces at moments the robot stands still (the odometry does
+not move); for every piece, the calibration is fitted on all the rest (the other pieces
+of its bag as separate recordings, and the other bags) and the piece is evaluated with it
+(RK, aligned on its own first ground-truth pose). This is the closest the shipped bags
+come to a recording the calibration has not seen.
+
+    scripts/with_ros.sh /usr/bin/python3 bench/calibration_holdout.py [--parts 2 3] [--bags ...]
+"""
+
+import argparse
+import pathlib
+import sys
+from dataclasses import replace
+
+import numpy as np
+
+from project1.bag_io import POSE_TOPIC, WHEEL_TOPIC
+from project1.integration import IntegrationMethod
+from project1.kinematics import RobotGeometry
+from project1_calibration.batch import calibrate, course_evaluations
+from project1_calibration.cli import read_bags
+
+REPO_ROOT = pathlib.Path(__file__).resolve().parent.parent
+DEFAULT_BAGS = [REPO_ROOT.parent / 'shared' / 'bags' / name for name in ('bag1.bag', 'bag2.bag')]
+
+
+def piece(course, begin, end, name):
+    """The part of a Course between two wheel stamps, ground truth included."""
+    wheel = (course.stamps >= begin) & (course.stamps <= end)
+    gt = course.ground_truth
+    inside = (gt.stamps >= begin) & (gt.stamps <= end)
+    truth = replace(gt, stamps=gt.stamps[inside], x=gt.x[inside], y=gt.y[inside],
+                    yaw=gt.yaw[inside], excluded={})
+    return replace(course, name=name, stamps=course.stamps[wheel], ticks=course.ticks[wheel],
+                   rpm=course.rpm[wheel], ground_truth=truth, notes=[])
+
+
+def rest_cuts(course, parts):
+    """Wheel stamps, near each k/parts of the bag, at which no wheel turns."""
+    still = np.flatnonzero(np.all(np.diff(course.ticks, axis=0) == 0.0, axis=1))
+    cuts = [course.stamps[0]]
+    for k in range(1, parts):
+        target = course.stamps[0] + k * course.duration / parts
+        cuts.append(course.stamps[still[np.argmin(np.abs(course.stamps[still] - target))]])
+    return cuts + [course.stamps[-1]]
+
+
+def holdout(courses, parts):
+    """[(piece name, RMSE m)] of every piece evaluated with the calibration of the rest."""
+    pieces = []
+    for course in courses:
+        cuts = rest_cuts(course, parts)
+        pieces.append([piece(course, a, b, '%s part %d/%d' % (course.name, k + 1, parts))
+                       for k, (a, b) in enumerate(zip(cuts[:-1], cuts[1:]))])
+    results = []
+    for k, bag_pieces in enumerate(pieces):
+        for j, test in enumerate(bag_pieces):
+            train = [p for other, others in enumerate(pieces) if other != k for p in others]
+            before, after = bag_pieces[:j], bag_pieces[j + 1:]
+            base = courses[k]
+            for run in (before, after):
+                if run:
+                    train.append(piece(base, run[0].stamps[0], run[-1].stamps[-1],
+                                       base.name + ' rest'))
+            result = calibrate(train, RobotGeometry())
+            evaluation = course_evaluations(test, result.geometry, result.extrinsics,
+                                            (IntegrationMethod.RK,))[IntegrationMethod.RK]
+            results.append((test.name, evaluation.rmse))
+            print('  %-28s RMSE %.4f m (calibrated on the rest: r %.5f m, l+w %.4f m)'
+                  % (test.name, evaluation.rmse, result.geometry.wheel_radius,
+                     result.geometry.half_size_sum), flush=True)
+    return results
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
+    parser.add_argument('--bags', nargs='+', default=[str(b) for b in DEFAULT_BAGS])
+    parser.add_argument('--parts', nargs='+', type=int, default=[2, 3])
+    args = parser.parse_args(argv)
+    missing = [b for b in args.bags if not pathlib.Path(b).exists()]
+    if missing:
+        sys.exit('calibration_holdout: bag(s) not found: %s (the course bags live in '
+                 '../shared/bags)' % ', '.join(missing))
+    courses = read_bags(args.bags, WHEEL_TOPIC, POSE_TOPIC)
+    for parts in args.parts:
+        print('held-out parts: each bag cut into %d at standstills' % parts)
+        rmse = np.array([value for _, value in holdout(courses, parts)])
+        print('  mean RMSE %.4f m, RMS %.4f m, max %.4f m over %d parts'
+              % (rmse.mean(), np.sqrt(np.mean(rmse ** 2)), rmse.max(), len(rmse)))
+
+
+if __name__ == '__main__':
+    main()

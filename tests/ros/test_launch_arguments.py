@@ -16,7 +16,7 @@ import yaml  # noqa: E402
 from nav_msgs.msg import Odometry  # noqa: E402
 
 from testsupport import spec_reference as spec  # noqa: E402
-from testsupport.odometry_case import OdometryNodeCase  # noqa: E402
+from testsupport.odometry_case import NODE_NAME, OdometryNodeCase  # noqa: E402
 from testsupport.ros_harness import Inbox, LaunchingTestCase, Roslaunch, WheelFeeder, \
     yaw_of  # noqa: E402
 
@@ -75,7 +75,7 @@ class LaunchArgumentsTest(LaunchingTestCase, OdometryNodeCase):
             odom = Inbox('/robot2/odom', Odometry)
             feeder = WheelFeeder('/robot2/wheel_states')
             feeder.wait_connected()
-            odom.wait_connected()
+            odom.wait_connected('/robot2/' + NODE_NAME)
             feeder.send((0, 0, 0, 0), 10 / 512.0)
             first = odom.wait_for_count(1)[0]
         finally:

@@ -19,7 +19,8 @@ from project1.msg import WheelSpeed
 from project1.srv import SetPose
 
 from . import spec_reference as spec
-from .ros_harness import TIMEOUT, Inbox, WheelFeeder, wait_until, yaw_of
+from .ros_harness import BUS_POLL, TIMEOUT, Inbox, WheelFeeder, publisher_has_subscriber, \
+    wait_until, yaw_of
 
 TOLERANCE = 1e-9
 SET_POSE_TEXT = 'a new pose has been set'
@@ -75,11 +76,14 @@ class OdometryNodeCase(unittest.TestCase):
         rospy.wait_for_service(cls.name('set_pose'), timeout=TIMEOUT)
         cls.set_pose = rospy.ServiceProxy(cls.name('set_pose'), SetPose)
         cls.feeder.wait_connected()
+        node = cls.name(NODE_NAME)
         for inbox in (cls.odom, cls.cmd_vel, cls.rpm):
-            inbox.wait_connected()
+            inbox.wait_connected(node)
+        # wheels_rpm answers the node's own cmd_vel: that connection must be up too.
+        wait_until(lambda: publisher_has_subscriber(node, cls.name('cmd_vel'), node),
+                   '%s subscribed to its own cmd_vel' % node, period=BUS_POLL)
         cls.reference = spec.ReferenceOdometry(cls.ROBOT, cls.METHOD, cls.INITIAL_POSE,
                                                cls.SOURCE)
-        node = cls.name(NODE_NAME)
         cls.pose_covariance, cls.twist_covariance = (
             diagonal(rospy.get_param(node + '/' + name)) if rospy.has_param(node + '/' + name)
             else None for name in ('pose_covariance_diagonal', 'twist_covariance_diagonal'))

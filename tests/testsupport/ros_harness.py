@@ -14,7 +14,9 @@ import tempfile
 import threading
 import time
 import unittest
+import xmlrpc.client
 
+import rosgraph
 import rospy
 from sensor_msgs.msg import JointState
 
@@ -25,15 +27,43 @@ TIMEOUT = 60.0
 NODE = '/fw_omnidirectional_robot_node'
 
 
-def wait_until(condition, what, timeout=TIMEOUT):
-    """Polls ``condition`` until true; AssertionError naming ``what`` after ``timeout`` s."""
+def wait_until(condition, what, timeout=TIMEOUT, period=0.005):
+    """Polls ``condition`` every ``period`` s until true; AssertionError naming ``what``
+    after ``timeout`` s."""
     deadline = time.monotonic() + timeout
     while not condition():
         if time.monotonic() > deadline:
             raise AssertionError('timed out after %.0f s waiting for %s' % (timeout, what))
         if rospy.is_shutdown():
             raise AssertionError('ROS shut down while waiting for %s' % what)
-        time.sleep(0.005)
+        time.sleep(period)
+
+
+BUS_POLL = 0.05  # s between two questions to a node's XML-RPC API: it is the node under test
+
+
+def publishers_of(topic):
+    """Names of the nodes the master lists as publishing ``topic`` (a resolved name)."""
+    publications, _, _ = rosgraph.Master(rospy.get_caller_id()).getSystemState()
+    return [node for name, nodes in publications if name == topic for node in nodes]
+
+
+def publisher_has_subscriber(publisher, topic, subscriber):
+    """Whether node ``publisher`` has ``subscriber`` (a node name) among its own connections
+    on ``topic`` (its getBusInfo), so that what it publishes from now on reaches it.
+
+    The subscriber's side is no use for this: rospy counts a subscriber's connection
+    (get_num_connections, and getBusInfo's 'i' rows) as soon as it asks the publisher for the
+    topic, before the TCP handshake, and a publisher adds it only after the handshake; an
+    unlatched message sent in between goes to nobody."""
+    caller = rospy.get_caller_id()
+    try:
+        uri = rosgraph.Master(caller).lookupNode(publisher)
+        _, _, connections = xmlrpc.client.ServerProxy(uri).getBusInfo(caller)
+    except (rosgraph.MasterError, OSError, xmlrpc.client.Error):
+        return False  # not registered or not answering yet: asked again
+    return any(destination == subscriber and direction == 'o' and name == topic
+               for _, destination, direction, _, name, *_ in connections)
 
 
 class Inbox:
@@ -92,9 +122,17 @@ class Inbox:
                 self._condition.wait(min(remaining, 0.5))
             return window()
 
-    def wait_connected(self, timeout=TIMEOUT):
-        wait_until(lambda: self.subscriber.get_num_connections() > 0,
-                   'a publisher of %s' % self.topic, timeout)
+    def wait_connected(self, publisher=None, timeout=TIMEOUT):
+        """Until ``publisher`` (a node name; by default any node publishing the topic) has
+        this subscription among its connections (see publisher_has_subscriber)."""
+        topic, me = self.subscriber.resolved_name, rospy.get_caller_id()
+
+        def connected():
+            candidates = [publisher] if publisher else publishers_of(topic)
+            return any(publisher_has_subscriber(node, topic, me) for node in candidates)
+
+        wait_until(connected, '%s publishing %s to this node' % (publisher or 'a node', topic),
+                   timeout, BUS_POLL)
 
 
 def transforms_stamp(msg):

@@ -38,19 +38,12 @@ fi
 # No --text: in text mode rostest exits 0 even when a test case fails; in XML mode it reads
 # each test node's results and exits non-zero on any failure (and prints the failures).
 # A test that skips prints "SKIPPED: why" (captured into its results file), listed below.
-# A suite that fails is run once more and reported as FLAKY when it then passes: once in
-# several full runs, launch_arguments' namespaced launch has timed out waiting for its first
-# odom on this 2-core machine (cause not found yet). A suite that fails twice fails the run.
+# No re-run of a failed suite: a retry hid a real race (a subscriber taken as connected
+# before its publisher had the connection, see Inbox.wait_connected) instead of showing it.
 run_rostest() {
-  local test_file="$1" attempt
-  for attempt in 1 2; do
-    if rostest --package=project1 --pkgdir="$package_dir" --results-base-dir="$results_dir" \
-        --results-filename="$(basename "$test_file" .test).xml" "$test_file"; then
-      [ "$attempt" = 1 ] || echo "FLAKY: $(basename "$test_file") failed once, passed on retry"
-      return 0
-    fi
-  done
-  return 1
+  local test_file="$1"
+  rostest --package=project1 --pkgdir="$package_dir" --results-base-dir="$results_dir" \
+    --results-filename="$(basename "$test_file" .test).xml" "$test_file"
 }
 
 if [ "$what" = all ] || [ "$what" = ros ]; then

@@ -2,12 +2,13 @@
 ground truth on cases whose errors are known in closed form."""
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
 
 from project1.evaluation import (HELD_POSE, OUTSIDE_SPAN, REPEATED_STAMP, EvaluationError,
-                                 GroundTruthSamples, Trajectory, evaluate,
+                                 GroundTruthSamples, Trajectory, WheelSteps, evaluate,
                                  ground_truth_samples, increasing_stamps, odometry_trajectory,
                                  travelled_distance)
 from project1.frames import GroundTruthExtrinsics
@@ -184,3 +185,19 @@ def test_simulated_run_with_its_true_parameters(recording):
     nominal = evaluate(odometry_trajectory(recording.wheel_stamps, recording.wheel_position,
                                            RobotGeometry()), truth)
     assert nominal.rmse > 5 * result.rmse
+
+
+def test_prepared_wheel_steps_give_the_same_trajectory_for_another_radius_and_size():
+    rng = np.random.default_rng(3)
+    stamps = np.cumsum(rng.uniform(0.017, 0.041, 300))
+    ticks = np.cumsum(rng.integers(-3, 9, (300, 4)), axis=0).astype(float)
+    nominal = RobotGeometry()
+    other = replace(nominal, wheel_radius=0.0674).with_half_size_sum(0.361)
+    steps = WheelSteps(stamps, ticks, nominal)
+    for method in IntegrationMethod:
+        expected = odometry_trajectory(stamps, ticks, other, method)
+        got = steps.trajectory(other, method)
+        for name in ('x', 'y', 'theta'):
+            np.testing.assert_array_equal(getattr(got, name), getattr(expected, name))
+    with pytest.raises(ValueError, match='N, T'):
+        steps.trajectory(replace(nominal, encoder_cpr=37.5))

@@ -67,26 +67,41 @@ def increasing_stamps(stamps):
     return stamps > before
 
 
+class WheelSteps:
+    """A wheel series prepared for odometry: wheel speeds per step, with the steps
+    WheelOdometry would not integrate (a gap longer than ``max_dt``, a wheel faster than
+    ``max_wheel_speed``) set to zero. They depend on N and T only, so a fit that varies r
+    and l+w prepares a series once: stamps (n,) strictly increasing, ticks (n, 4) in WHEELS
+    order."""
+
+    def __init__(self, stamps, ticks, geometry, max_dt=DEFAULT_MAX_DT,
+                 max_wheel_speed=DEFAULT_MAX_WHEEL_SPEED):
+        self.stamps = np.asarray(stamps, dtype=float)
+        self.dt = np.diff(self.stamps)
+        if not np.all(self.dt > 0.0):
+            raise EvaluationError('wheel stamps are not strictly increasing')
+        self.encoders = (geometry.encoder_cpr, geometry.gear_ratio)
+        self.speeds = MecanumKinematics(geometry).wheel_speed_from_ticks(
+            np.diff(np.asarray(ticks, dtype=float), axis=0), self.dt[:, None])
+        skipped = (self.dt > max_dt) | np.any(np.abs(self.speeds) > max_wheel_speed, axis=1)
+        self.speeds[skipped] = 0.0
+
+    def trajectory(self, geometry, method=IntegrationMethod.EULER):
+        """The Trajectory (start at 0) with ``geometry``'s r and l+w."""
+        if (geometry.encoder_cpr, geometry.gear_ratio) != self.encoders:
+            raise ValueError('wheel steps prepared for N, T = %r, not %r' % (
+                self.encoders, (geometry.encoder_cpr, geometry.gear_ratio)))
+        vx, vy, omega = MecanumKinematics(geometry).twist_from_wheels(*self.speeds.T)
+        x, y, theta = integrate_twists(method, (0.0, 0.0, 0.0), vx, vy, omega, self.dt)
+        return Trajectory(self.stamps, x, y, theta)
+
+
 def odometry_trajectory(stamps, ticks, geometry, method=IntegrationMethod.EULER,
                         max_dt=DEFAULT_MAX_DT, max_wheel_speed=DEFAULT_MAX_WHEEL_SPEED):
     """The pose WheelOdometry (velocities from ticks, start at 0) gives after each message,
-    for a whole series at once: stamps (n,) strictly increasing, ticks (n, 4) in WHEELS order.
-
-    Like WheelOdometry, a step over a gap longer than ``max_dt`` or with a wheel faster than
-    ``max_wheel_speed`` is not integrated (the tick baseline moves on).
-    """
-    stamps = np.asarray(stamps, dtype=float)
-    dt = np.diff(stamps)
-    if not np.all(dt > 0.0):
-        raise EvaluationError('wheel stamps are not strictly increasing')
-    kinematics = MecanumKinematics(geometry)
-    speeds = kinematics.wheel_speed_from_ticks(np.diff(np.asarray(ticks, dtype=float), axis=0),
-                                               dt[:, None])
-    skipped = (dt > max_dt) | np.any(np.abs(speeds) > max_wheel_speed, axis=1)
-    speeds[skipped] = 0.0
-    vx, vy, omega = kinematics.twist_from_wheels(*speeds.T)
-    x, y, theta = integrate_twists(method, (0.0, 0.0, 0.0), vx, vy, omega, dt)
-    return Trajectory(stamps, x, y, theta)
+    for a whole series at once (see WheelSteps)."""
+    return WheelSteps(stamps, ticks, geometry, max_dt, max_wheel_speed).trajectory(geometry,
+                                                                                   method)
 
 
 @dataclass

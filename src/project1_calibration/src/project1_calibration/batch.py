@@ -37,9 +37,9 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 from scipy.optimize import least_squares
 
-from project1.evaluation import (EvaluationError, GroundTruthMatch, coarse_samples, evaluate,
-                                 ground_truth_samples, increasing_stamps, odometry_trajectory,
-                                 travelled_distance)
+from project1.evaluation import (EvaluationError, GroundTruthMatch, WheelSteps, coarse_samples,
+                                 evaluate, ground_truth_samples, increasing_stamps,
+                                 odometry_trajectory, travelled_distance)
 from project1.frames import GroundTruthExtrinsics
 from project1.integration import IntegrationMethod
 from project1.kinematics import SECONDS_PER_MINUTE, TWO_PI, RobotGeometry
@@ -283,15 +283,15 @@ class _TrajectoryFit:
     """Residuals of all bags' odometry against their ground truth, for least_squares."""
 
     def __init__(self, courses, geometry, extrinsics, names):
-        self.courses = courses
         self.geometry, self.extrinsics = geometry, extrinsics
         self.names = names
         self.parameters = [p for p in FIT_PARAMETERS if p.name in names]
         self.start = np.array([parameter_value(geometry, extrinsics, n) for n in names])
         self.scale = np.array([p.scale for p in self.parameters])
+        self.steps = [WheelSteps(course.stamps, course.ticks, geometry) for course in courses]
         self.matches = []
-        for course in courses:
-            nominal = odometry_trajectory(course.stamps, course.ticks, geometry, FIT_METHOD)
+        for course, steps in zip(courses, self.steps):
+            nominal = steps.trajectory(geometry, FIT_METHOD)
             self.matches.append(GroundTruthMatch(
                 course.ground_truth, course.stamps[0], course.stamps[-1],
                 nominal.rest_until(), extrinsics.time_offset))
@@ -307,8 +307,8 @@ class _TrajectoryFit:
         self.evaluations += 1
         geometry, extrinsics = self.models(q)
         parts = []
-        for course, match in zip(self.courses, self.matches):
-            trajectory = odometry_trajectory(course.stamps, course.ticks, geometry, FIT_METHOD)
+        for steps, match in zip(self.steps, self.matches):
+            trajectory = steps.trajectory(geometry, FIT_METHOD)
             ex, ey, eyaw = match.errors(trajectory, extrinsics)
             parts += [ex, ey, HEADING_WEIGHT * eyaw]
         return np.concatenate(parts)

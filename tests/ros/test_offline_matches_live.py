@@ -16,34 +16,24 @@ import sys
 import tempfile
 import time
 import unittest
-import xmlrpc.client
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), '..'))
 
 import rosbag  # noqa: E402
-import rosgraph  # noqa: E402
 import rospy  # noqa: E402
 import rostest  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 
 from project1.integration import IntegrationMethod  # noqa: E402
 from project1.offline import odometry_for, odometry_from_bag  # noqa: E402
-from testsupport.ros_harness import Inbox, course_bag_or_skip, wait_until  # noqa: E402
+from testsupport.ros_harness import BUS_POLL, Inbox, course_bag_or_skip, \
+    publisher_has_subscriber, wait_until  # noqa: E402
 
 BURST = 250  # wheel messages published before waiting for the node to catch up
 NODE = 'fw_omnidirectional_robot_node'
 CASES = {'bag1': ('bag1_rk', IntegrationMethod.RK),
          'bag2': ('bag2_euler', IntegrationMethod.EULER)}
 TOPICS = ('odom', 'cmd_vel', 'wheels_rpm')  # in the node's namespace; /tf is global
-
-
-def node_connected_to_itself(node, topic):
-    """Whether ``node`` has an inbound connection on ``topic`` (its own cmd_vel: without it
-    the first wheels_rpm would be lost)."""
-    master = rosgraph.Master('/test_offline_matches_live')
-    uri = master.lookupNode(node)
-    _, _, connections = xmlrpc.client.ServerProxy(uri).getBusInfo('/test_offline_matches_live')
-    return any(c[2] == 'i' and c[4] == topic for c in connections)
 
 
 def wheel_messages(path):
@@ -80,12 +70,15 @@ class OfflineMatchesLiveTest(unittest.TestCase):
         for bag, publisher in cls.publishers.items():
             wait_until(lambda: publisher.get_num_connections() >= 1,
                        'the node of %s subscribing' % bag)
-        for inbox in list(cls.inboxes.values()) + [cls.tf]:
+        for inbox in cls.inboxes.values():
             inbox.wait_connected()
+        # Both nodes publish /tf, and each must be connected; wheels_rpm answers the node's
+        # own cmd_vel: without that connection the first wheels_rpm would be lost.
         for namespace, _ in CASES.values():
-            node = '/%s/%s' % (namespace, NODE)
-            wait_until(lambda: node_connected_to_itself(node, '/%s/cmd_vel' % namespace),
-                       '%s connected to its own cmd_vel' % node)
+            node, cmd_vel = '/%s/%s' % (namespace, NODE), '/%s/cmd_vel' % namespace
+            cls.tf.wait_connected(node)
+            wait_until(lambda: publisher_has_subscriber(node, cmd_vel, node),
+                       '%s subscribed to its own cmd_vel' % node, period=BUS_POLL)
 
     def live_tf(self, namespace):
         caller = '/%s/%s' % (namespace, NODE)

@@ -8,14 +8,13 @@ import sys
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), '..'))
 
-import rosgraph  # noqa: E402
 import rospy  # noqa: E402
 import rostest  # noqa: E402
 from tf2_msgs.msg import TFMessage  # noqa: E402
 
 from testsupport import spec_reference as spec  # noqa: E402
 from testsupport.odometry_case import OdometryNodeCase  # noqa: E402
-from testsupport.ros_harness import NODE, Inbox, transforms_stamp  # noqa: E402
+from testsupport.ros_harness import NODE, Inbox, publishers_of, transforms_stamp  # noqa: E402
 
 
 class NodeOptionsTest(OdometryNodeCase):
@@ -41,11 +40,19 @@ class NodeOptionsTest(OdometryNodeCase):
         self.assert_distinguishable(state, expected, 'ticks from rpm', source='ticks')
 
     def test_no_tf(self):
-        self.drive(20)
-        self.assertEqual(len(self.tf_messages), 0, 'transforms on /tf with publish_tf false')
-        _, publishers_of, _ = rosgraph.Master('/test_node_options').getSystemState()
-        tf_publishers = [nodes for topic, nodes in publishers_of if topic == '/tf']
-        self.assertNotIn(NODE, sum(tf_publishers, []))
+        # The node creates its publishers before it subscribes to wheel_states, which
+        # connect() waited for: a /tf publisher of it would be on the master by now.
+        self.assertNotIn(NODE, publishers_of('/tf'), 'a /tf publisher with publish_tf false')
+        # Whatever does publish /tf (nothing in node_options.test) is connected to this test
+        # before the readings go in, like the node's odom (connect() waited for that).
+        for publisher in publishers_of('/tf'):
+            self.tf_messages.wait_connected(publisher)
+        self.drive(20)  # returns once the odom of each reading has arrived
+        from_node = [msg for msg in self.tf_messages.messages
+                     if msg._connection_header['callerid'] == NODE]
+        self.assertEqual(from_node, [], 'transforms on /tf with publish_tf false')
+        # Nor one made when the node first publishes, whose transforms could reach nobody.
+        self.assertNotIn(NODE, publishers_of('/tf'), 'a /tf publisher with publish_tf false')
 
 
 if __name__ == '__main__':

@@ -43,6 +43,7 @@ SET_POSE_RESPONSE = 'a new pose has been set'
 PUBLISHER_QUEUE = 100000
 JOINT_STATE_MD5 = JointState._md5sum
 PACING_SLEEP = 0.005  # s: the work thread sleeps when this far ahead of ~max_rate
+OWN_CMD_VEL_WAIT = 2.0  # s at start-up for cmd_vel to reach the node itself
 
 
 def _covariance(name, default):
@@ -113,6 +114,7 @@ class OdometryNode:
                 queue_size=1)
         self._cmd_vel_sub = rospy.Subscriber('cmd_vel', TwistStamped, self._on_cmd_vel,
                                              queue_size=None)
+        self._wait_for_own_cmd_vel()
         # rospy runs a subscriber's callback in the thread that reads its socket. This one only
         # queues the message, so the socket is drained at any input rate (a bag played at
         # 200x does not overflow the player's queue) and the work thread catches up after.
@@ -183,6 +185,18 @@ class OdometryNode:
                                             DEFAULT_POSE_COVARIANCE)
         self._twist_covariance = _covariance('~twist_covariance_diagonal',
                                              DEFAULT_TWIST_COVARIANCE)
+
+    def _wait_for_own_cmd_vel(self):
+        """Up to OWN_CMD_VEL_WAIT s for cmd_vel to reach this node, or the first wheels_rpm
+        can be lost; asked of the publisher (it has a connection only after the handshake)
+        by this node's name, since another subscriber (rosbag record) may come first."""
+        me, deadline = rospy.get_caller_id(), time.monotonic() + OWN_CMD_VEL_WAIT
+        while not self._twist_pub.impl.has_connection(me):
+            if time.monotonic() > deadline or rospy.is_shutdown():
+                rospy.logdebug('cmd_vel not yet connected to this node after %.1f s; going on',
+                               OWN_CMD_VEL_WAIT)
+                return
+            time.sleep(0.01)
 
     def _geometry_summary(self):
         g = self._kinematics.geometry

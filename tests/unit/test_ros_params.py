@@ -2,6 +2,7 @@
 get_param and logfatal are replaced by a dict and a list."""
 
 import math
+import re
 
 import pytest
 
@@ -101,3 +102,18 @@ def test_construct_node_turns_a_config_error_into_one_fatal_line_and_exit_2(monk
     assert logged == ['some_node: invalid parameter: ~max_dt must be a finite number, got nan']
     assert construct_node('some_node', lambda: 'the node') == 'the node'
     assert len(logged) == 1
+
+
+@pytest.mark.parametrize('name, value, message', [
+    ('~slop', -0.01, '~slop must be 0 or positive'),
+    ('~queue_size', 0, '~queue_size must be a whole number, at least 1'),
+    ('~queue_size', 2.5, '~queue_size must be a whole number, at least 1'),
+    ('~print_period', 0.0, '~print_period must be positive'),
+])
+def test_calibration_node_refuses_bad_pairing_and_printing_values(params, monkeypatch, name,
+                                                                  value, message):
+    from project1_calibration import node
+    monkeypatch.setattr(node.rospy, 'get_param', ros_params.rospy.get_param)
+    params[name] = value
+    with pytest.raises(ConfigError, match='^%s.*, got %r$' % (re.escape(message), float(value))):
+        node.CalibrationNode()

@@ -32,11 +32,11 @@ def course_data(recording, name='sim'):
 
 
 def simulated_course(trajectory, seed, noise=1.0, geometry=TRUE_GEOMETRY,
-                     extrinsics=TRUE_EXTRINSICS, duration=60.0):
+                     extrinsics=TRUE_EXTRINSICS, duration=60.0, unseen_yaw=(0.0, 0.0)):
     """A prepared Course; ``noise`` scales the simulator's marker, yaw and rpm noise."""
     base = SimulationConfig()
     config = SimulationConfig(geometry=geometry, extrinsics=extrinsics, trajectory=trajectory,
-                              seed=seed, duration=duration,
+                              seed=seed, duration=duration, unseen_yaw_per_metre=unseen_yaw,
                               position_noise=noise * base.position_noise,
                               yaw_noise=noise * base.yaw_noise, rpm_noise=noise * base.rpm_noise)
     return prepare_course(course_data(simulate(config), '%s-%d' % (trajectory, seed)))
@@ -72,6 +72,16 @@ def test_course_like_pair_is_recovered(seed, noise):
         # what is left is the estimates' and the ticks' error, growing with the noise
         assert rows[CALIBRATED][min(rows[CALIBRATED])].rmse < 0.002 + 0.003 * noise
         assert rows[NOMINAL][min(rows[NOMINAL])].rmse > 0.02
+
+
+@pytest.mark.parametrize('seed', [0, 2])
+def test_yaw_the_wheels_miss_does_not_bend_the_estimates(seed):
+    """A robot that turns as it moves, unseen by its wheels (2.5 times what the course bags
+    show): fitted over whole bags, r and l+w came out 0.5-0.8 % off for these seeds."""
+    unseen = (0.01, -0.04)
+    result = calibrate([simulated_course('line', seed, unseen_yaw=unseen),
+                        simulated_course('rotate', seed, duration=100.0, unseen_yaw=unseen)])
+    assert_recovered(result)
 
 
 def test_other_truth_and_free_motion_are_recovered():

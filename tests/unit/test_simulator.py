@@ -269,6 +269,24 @@ def test_config_validation():
         SimulationConfig(trajectory='spiral')
     with pytest.raises(ValueError, match='initial_pose'):
         SimulationConfig(initial_pose=(0.0, math.inf, 0.0))
+    with pytest.raises(ValueError, match='unseen_yaw_per_metre'):
+        SimulationConfig(unseen_yaw_per_metre=(0.01,))
+
+
+@pytest.mark.parametrize('trajectory', ['line', 'freestyle'])
+def test_unseen_yaw_turns_the_robot_and_not_its_wheels(trajectory):
+    per_forward, per_left = 0.01, -0.04
+    plain = simulate(config(trajectory))
+    slipping = simulate(config(trajectory, unseen_yaw_per_metre=(per_forward, per_left)))
+    np.testing.assert_array_equal(slipping.wheel_position, plain.wheel_position)
+    # The extra heading is the rates times the body-frame distances the wheels show.
+    kinematics = MecanumKinematics(TRUE_GEOMETRY)
+    angles = kinematics.wheel_angle_from_ticks(plain.wheel_position[-1] - plain.wheel_position[0])
+    forward, left, _ = kinematics.twist_from_wheels(*angles)
+    assert abs(forward) + abs(left) > 0.05
+    extra = (slipping.true_pose[-1, 2] - slipping.true_pose[0, 2]) \
+        - (plain.true_pose[-1, 2] - plain.true_pose[0, 2])
+    assert extra == pytest.approx(per_forward * forward + per_left * left, abs=2e-4)
 
 
 @pytest.mark.skipif(shutil.which('rosrun') is None, reason='needs the ROS environment')

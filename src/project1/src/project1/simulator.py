@@ -58,6 +58,10 @@ class SimulationConfig:
     rpm_noise: float = 35.0            # rad/min, std of white noise
     rpm_lag: float = 0.06              # s, the velocity field reports the speed this long ago
     tick_offset_range: tuple = (10000, 20000)  # encoder counts at the start
+    # Yaw (rad) the robot turns per metre it moves forward and per metre to its left that its
+    # wheels do not show (roller slip). The course bags show about (0.004, -0.017): bag1
+    # turns by +0.035 rad over a 2.1 m move to the right and -0.043 rad over 2.2 m to the left.
+    unseen_yaw_per_metre: tuple = (0.0, 0.0)
 
     def __post_init__(self):
         if self.trajectory not in TRAJECTORIES:
@@ -72,6 +76,9 @@ class SimulationConfig:
                 raise ValueError('%s must be finite and positive, got %r' % (name, value))
         if len(self.initial_pose) != 3 or not all(math.isfinite(v) for v in self.initial_pose):
             raise ValueError('initial_pose must be three finite numbers (x, y, theta)')
+        if len(self.unseen_yaw_per_metre) != 2 or not all(
+                math.isfinite(v) for v in self.unseen_yaw_per_metre):
+            raise ValueError('unseen_yaw_per_metre must be two finite numbers (forward, left)')
 
 
 @dataclass
@@ -206,14 +213,21 @@ def _profile(config, rng):
 
 
 class _TrueMotion:
-    """Piecewise-constant twists on the fine grid; exact poses and wheel angles at any time."""
+    """Piecewise-constant twists on the fine grid; exact poses and wheel angles at any time.
+
+    The wheels turn for the profile's twist; the robot moves by it plus the yaw rate its
+    wheels do not show (``unseen_yaw_per_metre`` times the body velocities)."""
 
     def __init__(self, config, profile):
         self.kinematics = MecanumKinematics(config.geometry)
         cells = int(math.ceil(config.duration / GRID_STEP)) + 1
         self.grid = np.arange(cells + 1) * GRID_STEP  # relative to start_time
-        self.twist = profile.twist(self.grid[:-1] + 0.5 * GRID_STEP)  # (3, cells), mid-cell
-        self.wheel_speed = np.array(self.kinematics.wheels_from_twist(*self.twist))  # (4, cells)
+        wheel_twist = profile.twist(self.grid[:-1] + 0.5 * GRID_STEP)  # (3, cells), mid-cell
+        self.wheel_speed = np.array(self.kinematics.wheels_from_twist(*wheel_twist))  # (4, cells)
+        per_forward, per_left = config.unseen_yaw_per_metre
+        self.twist = wheel_twist + np.array([0.0 * wheel_twist[0], 0.0 * wheel_twist[1],
+                                             per_forward * wheel_twist[0]
+                                             + per_left * wheel_twist[1]])
         self.angle = np.hstack([np.zeros((4, 1)), np.cumsum(self.wheel_speed * GRID_STEP, axis=1)])
         poses = np.empty((cells + 1, 3))
         pose = tuple(float(v) for v in config.initial_pose)
@@ -334,6 +348,11 @@ def _parser():
     parser.add_argument('--trajectory', choices=TRAJECTORIES, default='line')
     parser.add_argument('--seed', type=int, default=0)
     parser.add_argument('--duration', type=float, default=60.0, help='seconds (default 60)')
+    parser.add_argument('--unseen-yaw', type=float, nargs=2, default=(0.0, 0.0),
+                        metavar=('FORWARD', 'LEFT'),
+                        help='yaw (rad) the robot turns per metre forward and per metre to its '
+                             'left that its wheels do not show (the course bags: about 0.004 '
+                             '-0.017; default 0 0)')
     parser.add_argument('--params-file', metavar='TRUE.yaml',
                         help='true parameters (params-file format); the options below override it')
     geometry = parser.add_argument_group('true robot parameters (default: nominal)')
@@ -362,7 +381,8 @@ def _config_from_args(args):
     extrinsics = replace(extrinsics, **{key: given[key] for key in extrinsics.as_dict()
                                         if key in given})
     return SimulationConfig(geometry=geometry, extrinsics=extrinsics,
-                            trajectory=args.trajectory, duration=args.duration, seed=args.seed)
+                            trajectory=args.trajectory, duration=args.duration, seed=args.seed,
+                            unseen_yaw_per_metre=tuple(args.unseen_yaw))
 
 
 def main(argv=None):

@@ -43,6 +43,9 @@ SET_POSE_RESPONSE = 'a new pose has been set'
 PUBLISHER_QUEUE = 100000
 JOINT_STATE_MD5 = JointState._md5sum
 PACING_SLEEP = 0.005  # s: the work thread sleeps when this far ahead of ~max_rate
+# s of ~max_rate credit: a burst of input this long goes through at once (a bag played at
+# 20x comes at ~1000 msg/s with bursts); only a longer backlog is paced.
+PACING_CREDIT = 0.1
 OWN_CMD_VEL_WAIT = 2.0  # s at start-up for cmd_vel to reach the node itself
 
 
@@ -239,8 +242,8 @@ class OdometryNode:
             now = clock()
             if due > now + PACING_SLEEP:
                 sleep(due - now)
-            elif due < now - PACING_SLEEP:
-                due = now - PACING_SLEEP  # no credit for time spent waiting for input
+            elif due < now - PACING_CREDIT:
+                due = now - PACING_CREDIT  # no more credit for time spent waiting for input
 
     def _on_raw_wheel_states(self, raw):
         header = raw._connection_header

@@ -49,7 +49,8 @@ def rest_cuts(course, parts):
 
 
 def holdout(courses, parts):
-    """[(piece name, RMSE m)] of every piece evaluated with the calibration of the rest."""
+    """[(piece name, RMSE m, calibrated geometry)] of every piece evaluated with the
+    calibration of the rest (progress on stderr)."""
     pieces = []
     for course in courses:
         cuts = rest_cuts(course, parts)
@@ -58,6 +59,7 @@ def holdout(courses, parts):
     results = []
     for k, bag_pieces in enumerate(pieces):
         for j, test in enumerate(bag_pieces):
+            print('calibration_holdout: %s' % test.name, file=sys.stderr, flush=True)
             train = [p for other, others in enumerate(pieces) if other != k for p in others]
             before, after = bag_pieces[:j], bag_pieces[j + 1:]
             base = courses[k]
@@ -68,11 +70,30 @@ def holdout(courses, parts):
             result = calibrate(train, RobotGeometry())
             evaluation = course_evaluations(test, result.geometry, result.extrinsics,
                                             (IntegrationMethod.RK,))[IntegrationMethod.RK]
-            results.append((test.name, evaluation.rmse))
-            print('  %-28s RMSE %.4f m (calibrated on the rest: r %.5f m, l+w %.4f m)'
-                  % (test.name, evaluation.rmse, result.geometry.wheel_radius,
-                     result.geometry.half_size_sum), flush=True)
+            results.append((test.name, evaluation.rmse, result.geometry))
     return results
+
+
+def report_lines(courses, parts_list=(2, 3)):
+    lines = []
+    for parts in parts_list:
+        lines.append('held-out parts: each bag cut into %d at standstills' % parts)
+        results = holdout(courses, parts)
+        for name, rmse, geometry in results:
+            lines.append('  %-28s RMSE %.4f m (calibrated on the rest: r %.5f m, l+w %.4f m)'
+                         % (name, rmse, geometry.wheel_radius, geometry.half_size_sum))
+        rmse = np.array([result[1] for result in results])
+        lines.append('  mean RMSE %.4f m, RMS %.4f m, max %.4f m over %d parts'
+                     % (rmse.mean(), np.sqrt(np.mean(rmse ** 2)), rmse.max(), len(rmse)))
+    return lines
+
+
+def read_courses(bags=DEFAULT_BAGS):
+    missing = [str(b) for b in bags if not pathlib.Path(b).exists()]
+    if missing:
+        raise FileNotFoundError('bag(s) not found: %s (the course bags live in ../shared/bags)'
+                                % ', '.join(missing))
+    return read_bags([str(b) for b in bags], WHEEL_TOPIC, POSE_TOPIC)
 
 
 def main(argv=None):
@@ -80,16 +101,11 @@ def main(argv=None):
     parser.add_argument('--bags', nargs='+', default=[str(b) for b in DEFAULT_BAGS])
     parser.add_argument('--parts', nargs='+', type=int, default=[2, 3])
     args = parser.parse_args(argv)
-    missing = [b for b in args.bags if not pathlib.Path(b).exists()]
-    if missing:
-        sys.exit('calibration_holdout: bag(s) not found: %s (the course bags live in '
-                 '../shared/bags)' % ', '.join(missing))
-    courses = read_bags(args.bags, WHEEL_TOPIC, POSE_TOPIC)
-    for parts in args.parts:
-        print('held-out parts: each bag cut into %d at standstills' % parts)
-        rmse = np.array([value for _, value in holdout(courses, parts)])
-        print('  mean RMSE %.4f m, RMS %.4f m, max %.4f m over %d parts'
-              % (rmse.mean(), np.sqrt(np.mean(rmse ** 2)), rmse.max(), len(rmse)))
+    try:
+        courses = read_courses(args.bags)
+    except FileNotFoundError as error:
+        sys.exit('calibration_holdout: %s' % error)
+    print('\n'.join(report_lines(courses, args.parts)))
 
 
 if __name__ == '__main__':

@@ -5,7 +5,9 @@
    100, 200, 400x through the node with every output recorded;
 2. latency (bench/latency.py): JointState publication -> odom arrival, course rate and 20x;
 3. offline throughput (bench/offline_throughput.py): odometry_from_bag and the core alone;
-4. calibration time (bench/calibration_time.py): calibrate on bag1 + bag2.
+4. calibration time (bench/calibration_time.py): calibrate on bag1 + bag2;
+5. calibration held out (bench/calibration_holdout.py): parts of bag1 and bag2 evaluated
+   with the calibration of the rest.
 
 Benchmarks are not tests: nothing here asserts a time. ROS masters use ports 11461-11469.
 
@@ -23,6 +25,7 @@ import sys
 import tempfile
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import calibration_holdout  # noqa: E402
 import calibration_time  # noqa: E402
 import latency  # noqa: E402
 import offline_throughput  # noqa: E402
@@ -138,6 +141,8 @@ def main(argv=None):
                offline_throughput.report_lines(offline_throughput.measure()))
         record('Calibration time', 'bench/calibration_time.py',
                calibration_time.report_lines(calibration_time.measure()))
+        record('Calibration held out', 'bench/calibration_holdout.py',
+               calibration_holdout.report_lines(calibration_holdout.read_courses()))
         latency_dir = os.path.join(work_dir, 'latency')
         os.makedirs(latency_dir)
         record('Latency', 'bench/latency.py',

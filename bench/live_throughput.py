@@ -4,7 +4,8 @@
 Builds (once, in /tmp) a course-format bag of several minutes by joining the course bags
 end to end (stamps shifted so that time runs on, encoder ticks offset so that each seam
 is a standstill), then for each rate: starts a ROS master, `roslaunch project1
-project1.launch`, `rosbag record` of every output, `rosbag play -r RATE`, and prints the
+project1.launch`, `rosbag record` of every output, `rosbag play --queue PLAYER_QUEUE -r RATE`
+(``--player-queue 100`` for rosbag's default), and prints the
 messages in and out per topic, whether each output topic kept the input's order, the
 node's CPU time per message and the rate that this CPU time allows.
 
@@ -47,6 +48,9 @@ OUTPUTS = ('/odom', '/cmd_vel', '/tf', '/wheels_rpm')
 DIAGNOSTICS = '/diagnostics'  # the node's own counts: what it received and published
 SEAM = 0.02  # seconds between the last message of a part and the first of the next
 CALLER = '/live_throughput'
+# rosbag play's outgoing queue (its --queue; rosbag's default of 100 drops messages above
+# ~50x here, before they reach the node, while the node's socket thread waits for the GIL).
+PLAYER_QUEUE = 100000
 
 
 # --- the long bag ---------------------------------------------------------------------------
@@ -139,7 +143,8 @@ def _load_average():
 
 # --- one run --------------------------------------------------------------------------------
 
-def run_rate(bag_path, wheel_count, rate, port, work_dir, profile=False, params=()):
+def run_rate(bag_path, wheel_count, rate, port, work_dir, profile=False, params=(),
+             player_queue=PLAYER_QUEUE):
     recorded = os.path.join(work_dir, 'outputs_%gx.bag' % rate)
     processes = Processes(work_dir)
     try:
@@ -158,7 +163,8 @@ def run_rate(bag_path, wheel_count, rate, port, work_dir, profile=False, params=
                 '--rate', '250', '-o', os.path.join(work_dir, 'profile_%gx.txt' % rate)], env)
         cpu_before = _cpu_seconds(pid)
         started = time.monotonic()
-        player = processes.start('play', ['rosbag', 'play', '-q', '-r', str(rate), bag_path], env)
+        player = processes.start('play', ['rosbag', 'play', '-q', '--queue', str(player_queue),
+                                          '-r', str(rate), bag_path], env)
         player.wait()
         played = time.monotonic() - started
         # The node may still be working through what it received: wait until its CPU
@@ -279,6 +285,8 @@ def _parser():
                         help='ROS master port (default: a free one)')
     parser.add_argument('--param', action='append', default=[], metavar='NAME:=VALUE',
                         help="a private parameter of the node, e.g. max_rate:=0 (repeatable)")
+    parser.add_argument('--player-queue', type=int, default=PLAYER_QUEUE,
+                        help="rosbag play's --queue (default %(default)s; rosbag's own: 100)")
     parser.add_argument('--harness-alone', action='store_true',
                         help='instead of the node: its outputs computed offline '
                         '(odometry_from_bag), played at each rate into rosbag record')
@@ -332,7 +340,7 @@ def main(argv=None):
                 complete = print_counts(counts, wheel_count) and complete
             else:
                 result = run_rate(bag_path, wheel_count, rate, port, args.work_dir,
-                                  args.profile, params)
+                                  args.profile, params, args.player_queue)
                 complete = print_report(result, wheel_count) and complete
             print('  load average after: %s' % _load_average())
     except BenchError as error:

@@ -78,26 +78,26 @@ def machine_lines():
 
 
 def run_live(work_dir):
-    """live_throughput's runs at LIVE_RATES: (report lines, highest complete rate)."""
+    """live_throughput's runs at LIVE_RATES: (report lines, the rates with every output)."""
     try:
         import live_throughput
     except ImportError as error:
         return ['live throughput not measured: bench/live_throughput.py cannot be imported '
-                '(%s)' % error], None
+                '(%s)' % error], []
     bags = [str(p) for p in live_throughput.DEFAULT_BAGS]
     bag_path = os.path.join(work_dir, 'course_x2.bag')
     wheel_count = live_throughput.build_long_bag(bag_path, bags * 2)
     out = io.StringIO()
     out.write('bag: bag1 + bag2 joined twice: %d wheel messages, %.1f s of recording\n'
               % (wheel_count, 2 * sum(offline_throughput.bag_facts(b)[0] for b in bags)))
-    highest = None
+    complete = []
     for rate in LIVE_RATES:
         result = live_throughput.run_rate(bag_path, wheel_count, rate, next(PORTS), work_dir)
         if live_throughput.print_report(result, wheel_count, out):
-            highest = rate
-    out.write('\nhighest rate with every output recorded and in order: %s\n'
-              % ('%gx' % highest if highest else 'none of the rates'))
-    return out.getvalue().rstrip('\n').split('\n'), highest
+            complete.append(rate)
+    out.write('\nrates with every output recorded and in order: %s\n'
+              % (', '.join('%gx' % rate for rate in complete) or 'none'))
+    return out.getvalue().rstrip('\n').split('\n'), complete
 
 
 NOTES = [

@@ -44,8 +44,8 @@ rosbag record -q -O "$recorded" /odom /cmd_vel /wheels_rpm /tf /tf_static /wheel
 recorder=$!
 until rostopic info /odom 2>/dev/null | grep -q record; do sleep 0.2; done
 
-echo "demo: playing $bag (rosbag play --clock)"
-rosbag play --clock -q -r "${DEMO_RATE:-1}" "$bag"
+echo "demo: playing $bag (rosbag play --clock --queue 100000)"
+rosbag play --clock --queue 100000 -q -r "${DEMO_RATE:-1}" "$bag"
 sleep 2  # let the last outputs reach the recorder
 kill -INT "$recorder"
 wait "$recorder" || true

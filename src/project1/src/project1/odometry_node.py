@@ -44,8 +44,9 @@ PUBLISHER_QUEUE = 100000
 JOINT_STATE_MD5 = JointState._md5sum
 PACING_SLEEP = 0.005  # s: the work thread sleeps when this far ahead of ~max_rate
 # s of ~max_rate credit: a burst of input this long goes through at once (a bag played at
-# 20x comes at ~1000 msg/s with bursts); only a longer backlog is paced.
-PACING_CREDIT = 0.1
+# 20x comes at ~1000 msg/s with bursts); only a longer backlog is paced. 0.1 s (bursts of
+# 100) overflowed rosbag record's queues of 100 at 20x; 5 ms let the latency grow to 0.1 s.
+PACING_CREDIT = 0.02
 OWN_CMD_VEL_WAIT = 2.0  # s at start-up for cmd_vel to reach the node itself
 
 
@@ -119,8 +120,9 @@ class OdometryNode:
                                              queue_size=None)
         self._wait_for_own_cmd_vel()
         # rospy runs a subscriber's callback in the thread that reads its socket. This one only
-        # queues the message, so the socket is drained at any input rate (a bag played at
-        # 200x does not overflow the player's queue) and the work thread catches up after.
+        # queues the message, so the socket is drained as fast as the interpreter lets it and
+        # the work thread catches up after (above ~50x rosbag play's default queue of 100
+        # still overflows while this thread waits for the interpreter: play with --queue).
         self._input_limit = number_param('~input_queue_size', 100000)
         if self._input_limit < 1:
             raise ConfigError('~input_queue_size must be at least 1, got %r' % self._input_limit)

@@ -13,34 +13,22 @@ come to a recording the calibration has not seen.
 import argparse
 import pathlib
 import sys
-from dataclasses import replace
-
 import numpy as np
 
 from project1.bag_io import POSE_TOPIC, WHEEL_TOPIC
 from project1.integration import IntegrationMethod
-from project1.kinematics import RobotGeometry
-from project1_calibration.batch import calibrate, course_evaluations
+from project1_calibration.batch import calibrate, course_evaluations, course_piece
 from project1_calibration.cli import read_bags
 
 REPO_ROOT = pathlib.Path(__file__).resolve().parent.parent
 DEFAULT_BAGS = [REPO_ROOT.parent / 'shared' / 'bags' / name for name in ('bag1.bag', 'bag2.bag')]
 
 
-def piece(course, begin, end, name):
-    """The part of a Course between two wheel stamps, ground truth included."""
-    wheel = (course.stamps >= begin) & (course.stamps <= end)
-    gt = course.ground_truth
-    inside = (gt.stamps >= begin) & (gt.stamps <= end)
-    truth = replace(gt, stamps=gt.stamps[inside], x=gt.x[inside], y=gt.y[inside],
-                    yaw=gt.yaw[inside], excluded={})
-    return replace(course, name=name, stamps=course.stamps[wheel], ticks=course.ticks[wheel],
-                   rpm=course.rpm[wheel], ground_truth=truth, notes=[])
-
-
 def rest_cuts(course, parts):
     """Wheel stamps, near each k/parts of the bag, at which no wheel turns."""
     still = np.flatnonzero(np.all(np.diff(course.ticks, axis=0) == 0.0, axis=1))
+    if len(still) == 0:
+        raise ValueError('%s: the robot never stands still, so it cannot be cut' % course.name)
     cuts = [course.stamps[0]]
     for k in range(1, parts):
         target = course.stamps[0] + k * course.duration / parts
@@ -54,7 +42,8 @@ def holdout(courses, parts):
     pieces = []
     for course in courses:
         cuts = rest_cuts(course, parts)
-        pieces.append([piece(course, a, b, '%s part %d/%d' % (course.name, k + 1, parts))
+        pieces.append([course_piece(course, a, b, name='%s part %d/%d'
+                                    % (course.name, k + 1, parts))
                        for k, (a, b) in enumerate(zip(cuts[:-1], cuts[1:]))])
     results = []
     for k, bag_pieces in enumerate(pieces):
@@ -65,9 +54,9 @@ def holdout(courses, parts):
             base = courses[k]
             for run in (before, after):
                 if run:
-                    train.append(piece(base, run[0].stamps[0], run[-1].stamps[-1],
-                                       base.name + ' rest'))
-            result = calibrate(train, RobotGeometry())
+                    train.append(course_piece(base, run[0].stamps[0], run[-1].stamps[-1],
+                                              name=base.name + ' rest'))
+            result = calibrate(train)
             evaluation = course_evaluations(test, result.geometry, result.extrinsics,
                                             (IntegrationMethod.RK,))[IntegrationMethod.RK]
             results.append((test.name, evaluation.rmse, result.geometry))
@@ -102,10 +91,9 @@ def main(argv=None):
     parser.add_argument('--parts', nargs='+', type=int, default=[2, 3])
     args = parser.parse_args(argv)
     try:
-        courses = read_courses(args.bags)
-    except FileNotFoundError as error:
+        print('\n'.join(report_lines(read_courses(args.bags), args.parts)))
+    except (FileNotFoundError, ValueError) as error:
         sys.exit('calibration_holdout: %s' % error)
-    print('\n'.join(report_lines(courses, args.parts)))
 
 
 if __name__ == '__main__':

@@ -193,10 +193,12 @@ def test_course_bags_calibrate_quickly_and_cut_the_error(tmp_path, capsys):
     print('two course bags calibrated in %.2f s' % seconds)  # the issue asks for < 10 s
     courses = [prepare_course(read_course_bag(bag), bag.name) for bag in bags]
     result = calibrate(courses)
+    # what is left is the yaw the wheels miss (bag1: 0.093 m, bag2: 0.235 m)
+    bounds = {'bag1.bag': 0.12, 'bag2.bag': 0.27}
     for bag, rows in comparison(result).items():
         for method in (IntegrationMethod.EULER, IntegrationMethod.RK):
             nominal, calibrated = rows[NOMINAL][method].rmse, rows[CALIBRATED][method].rmse
-            assert calibrated < 0.5 * nominal and calibrated < 0.25, (bag, method)
+            assert calibrated < 0.5 * nominal and calibrated < bounds[bag], (bag, method)
     # physical, not bent to one bag's path: each bag alone gives the same radius (whole-
     # trajectory fits gave 0.0688 m from bag1 and 0.0677 m from bag2)
     radius = [calibrate([course]).geometry.wheel_radius for course in courses]

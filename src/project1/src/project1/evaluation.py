@@ -2,7 +2,8 @@
 
 An odometry ``Trajectory`` (wheel clock, odom frame) is compared with the OptiTrack marker
 poses through ``GroundTruthExtrinsics`` (the node's ~align_to_ground_truth world -> odom,
-project1.alignment, uses the first pose alone, without the averaging below):
+project1.alignment, uses the same formula with the first pose alone and the last odometry
+pose at or before its stamp: no averaging, no interpolation):
 
 - odom is aligned to the world by the first ground-truth pose (the base pose under the
   marker, composed with the inverse of the odometry pose at that time). While the robot

@@ -225,9 +225,8 @@ class _TrueMotion:
         wheel_twist = profile.twist(self.grid[:-1] + 0.5 * GRID_STEP)  # (3, cells), mid-cell
         self.wheel_speed = np.array(self.kinematics.wheels_from_twist(*wheel_twist))  # (4, cells)
         per_forward, per_left = config.unseen_yaw_per_metre
-        self.twist = wheel_twist + np.array([0.0 * wheel_twist[0], 0.0 * wheel_twist[1],
-                                             per_forward * wheel_twist[0]
-                                             + per_left * wheel_twist[1]])
+        self.twist = np.array(wheel_twist, dtype=float)
+        self.twist[2] += per_forward * self.twist[0] + per_left * self.twist[1]
         self.angle = np.hstack([np.zeros((4, 1)), np.cumsum(self.wheel_speed * GRID_STEP, axis=1)])
         poses = np.empty((cells + 1, 3))
         pose = tuple(float(v) for v in config.initial_pose)

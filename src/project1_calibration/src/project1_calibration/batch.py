@@ -280,7 +280,8 @@ def parameter_value(geometry, extrinsics, name):
 
 
 class _TrajectoryFit:
-    """Residuals of all bags' odometry against their ground truth, for least_squares."""
+    """Residuals of the courses' (bags' or windows') odometry against their ground truth,
+    for least_squares."""
 
     def __init__(self, courses, geometry, extrinsics, names):
         self.geometry, self.extrinsics = geometry, extrinsics
@@ -328,7 +329,7 @@ class _TrajectoryFit:
         return (low - self.start) / self.scale, (high - self.start) / self.scale
 
     def streams(self):
-        """Lengths of the residual blocks (per bag and component), for the correlation."""
+        """Lengths of the residual blocks (per course and component), for the correlation."""
         return [len(match.stamps) for match in self.matches for _ in range(3)]
 
 
@@ -372,12 +373,24 @@ def _covariance(result, fit, overlap):
     return inverse * variance * tau * overlap * np.outer(fit.scale, fit.scale), tau
 
 
+def course_piece(course, begin, end, margin=0.0, name=None):
+    """The part of a Course with the ground truth between ``begin`` and ``end`` (s, on its
+    time origin) and the wheel messages up to ``margin`` s beyond them."""
+    wheel = (course.stamps >= begin - margin) & (course.stamps <= end + margin)
+    gt = course.ground_truth
+    truth = (gt.stamps >= begin) & (gt.stamps <= end)
+    samples = replace(gt, stamps=gt.stamps[truth], x=gt.x[truth], y=gt.y[truth],
+                      yaw=gt.yaw[truth], excluded={})
+    return replace(course, name=name or course.name, stamps=course.stamps[wheel],
+                   ticks=course.ticks[wheel], rpm=course.rpm[wheel], ground_truth=samples,
+                   notes=[])
+
+
 def _windows(course, geometry, length, step):
     """Pieces of ``length`` s of the course, starting every ``step`` s, that move and have
-    ground truth, each a Course
-    (aligned on its own first ground-truth pose when fitted). A piece's odometry reaches
-    WINDOW_MARGIN beyond its ground truth on both sides, so that no time offset within the
-    bounds compares a sample with odometry held at a piece's end."""
+    ground truth, each a Course (aligned on its own first ground-truth pose when fitted).
+    A piece's odometry reaches WINDOW_MARGIN beyond its ground truth on both sides, so that
+    no time offset within the bounds compares a sample with odometry held at a piece's end."""
     gt = course.ground_truth
     trajectory = odometry_trajectory(course.stamps, course.ticks, geometry, FIT_METHOD)
     pieces = []
@@ -385,25 +398,19 @@ def _windows(course, geometry, length, step):
                            course.stamps[-1] - WINDOW_MARGIN - 0.5 * length,
                            step):
         end = begin + length
-        wheel = (course.stamps >= begin - WINDOW_MARGIN) & (course.stamps <= end + WINDOW_MARGIN)
-        truth = (gt.stamps >= begin) & (gt.stamps <= end)
+        truth = np.count_nonzero((gt.stamps >= begin) & (gt.stamps <= end))
         inside = (trajectory.stamps >= begin) & (trajectory.stamps <= end)
         moved = np.count_nonzero(inside) > 1 and (
             np.hypot(np.ptp(trajectory.x[inside]), np.ptp(trajectory.y[inside])) > 0.02
             or np.ptp(trajectory.theta[inside]) > 0.05)
-        if moved and np.count_nonzero(truth) >= MIN_WINDOW_SAMPLES:
-            samples = replace(gt, stamps=gt.stamps[truth], x=gt.x[truth], y=gt.y[truth],
-                              yaw=gt.yaw[truth], excluded={})
-            pieces.append(replace(course, stamps=course.stamps[wheel],
-                                  ticks=course.ticks[wheel], rpm=course.rpm[wheel],
-                                  ground_truth=samples, notes=[]))
+        if moved and truth >= MIN_WINDOW_SAMPLES:
+            pieces.append(course_piece(course, begin, end, WINDOW_MARGIN))
     return pieces
 
 
-def _fit(result, courses, geometry, extrinsics, names, overlap=1.0):
-    """(values, 1-sigma, the _TrajectoryFit) of ``names`` fitted to ``courses`` (``overlap``:
-    how many of them see each ground-truth sample); counts, time and warnings go into
-    ``result``."""
+def _fit(result, courses, geometry, extrinsics, names, overlap):
+    """(values, 1-sigma) of ``names`` fitted to ``courses`` (``overlap``: how many of them
+    see each ground-truth sample); counts, time and warnings go into ``result``."""
     fit = _TrajectoryFit(courses, geometry, extrinsics, names)
     began = time.monotonic()
     solution = least_squares(fit.residuals, np.zeros(len(names)), jac=fit.jacobian,
@@ -423,25 +430,28 @@ def _fit(result, courses, geometry, extrinsics, names, overlap=1.0):
     if not solution.success:
         result.warnings.append('the trajectory fit stopped without converging: %s'
                                % solution.message)
-    return values, np.sqrt(np.clip(np.diag(covariance), 0.0, None)), fit
+    return values, np.sqrt(np.clip(np.diag(covariance), 0.0, None))
 
 
-def _fit_windowed(result, courses, geometry, extrinsics, names, keep, length, step, why):
+def _fit_windowed(result, courses, geometry, extrinsics, names, keep, length, step, why,
+                  notes=None):
     """Fits ``names`` over the courses cut into windows of ``length`` s every ``step`` s (a
     course too short for one goes in whole); stores the estimates of ``keep`` in
-    ``result`` and returns (geometry, extrinsics) with them set. The other names are
-    provisional: a later stage fits them where they show best."""
+    ``result`` (with ``notes``: name -> text added to its source) and returns (geometry,
+    extrinsics) with them set. The other names are provisional: a later stage fits them
+    where they show best."""
     pieces = []
     for course in courses:
         pieces += _windows(course, geometry, length, step) or [course]
-    values, sigma, _ = _fit(result, pieces, geometry, extrinsics, names, length / step)
+    values, sigma = _fit(result, pieces, geometry, extrinsics, names, length / step)
     every = '' if step == length else ' every %g s' % step
     source = 'fit to the ground truth over %d windows of %g s%s (%s)' % (len(pieces), length,
                                                                        every, why)
-    for name in keep:
-        k = names.index(name)
-        result.estimates[name] = Estimate(float(values[k]), float(sigma[k]), source)
-    return _with_values(geometry, extrinsics, keep, [values[names.index(name)] for name in keep])
+    kept = {name: (float(values[k]), float(sigma[k])) for k, name in enumerate(names)
+            if name in keep}
+    for name, (value, s) in kept.items():
+        result.estimates[name] = Estimate(value, s, source + (notes or {}).get(name, ''))
+    return _with_values(geometry, extrinsics, list(kept), [v for v, _ in kept.values()])
 
 
 @dataclass
@@ -507,9 +517,8 @@ def calibrate(courses, nominal=None, nominal_extrinsics=None, hold=()):
     if names:
         geometry, extrinsics = _fit_windowed(
             result, with_truth, geometry, extrinsics, names, names, SCALE_WINDOW,
-            SCALE_WINDOW_STEP, 'the yaw the wheels miss has no time to bend the path')
-        if 'wheel_radius' in names and radius_note:
-            estimates['wheel_radius'].source += radius_note
+            SCALE_WINDOW_STEP, 'the yaw the wheels miss has no time to bend the path',
+            {'wheel_radius': radius_note})
     result.geometry, result.extrinsics = geometry, extrinsics
     _check_anything_estimated(result)
     return result

@@ -184,7 +184,7 @@ def _calibrate_parser():
         description='Calibrate the mecanum robot from one or more course bags and write a '
                     'params file: N from the rad/min field; the ground-truth extrinsics from '
                     'a fit of the odometry to the ground truth over 2 s windows; r and l+w '
-                    'from a fit over the whole trajectories.')
+                    'from a fit over overlapping 16 s windows (one every 2 s).')
     parser.add_argument('bags', nargs='+', metavar='BAG')
     parser.add_argument('--output', '-o', required=True, metavar='PARAMS.yaml',
                         help='params file to write (the odometry launch file loads it)')

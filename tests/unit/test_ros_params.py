@@ -2,7 +2,6 @@
 get_param and logfatal are replaced by a dict and a list."""
 
 import math
-import re
 
 import pytest
 
@@ -40,21 +39,46 @@ def test_anything_else_is_refused_naming_the_parameter_and_the_value(value):
     assert str(error.value) == '~max_dt must be a finite number, got %r' % (value,)
 
 
-def test_four_distinct_joint_names_are_accepted():
-    names = ['fl', 'fr', 'rl', 'rr']
-    assert joint_names('~wheel_names', names) == names
+@pytest.mark.parametrize('options, value, result', [
+    ({'minimum': 0}, 0, 0.0), ({'minimum': 1, 'whole': True}, 2.0, 2),
+    ({'positive': True}, 1e-9, 1e-9), ({'positive': True, 'whole': True}, 3, 3),
+    ({'minimum': -1.5}, -1.5, -1.5)])
+def test_numbers_in_range_are_accepted(options, value, result):
+    accepted = finite_number('~x', value, **options)
+    assert accepted == result and type(accepted) is type(result)
+
+
+@pytest.mark.parametrize('options, value, expected', [
+    ({'minimum': 0}, -0.01, 'a finite number of at least 0'),
+    ({'minimum': 0}, math.inf, 'a finite number of at least 0'),
+    ({'minimum': 0.5}, 0.25, 'a finite number of at least 0.5'),
+    ({'positive': True}, 0, 'a finite positive number'),
+    ({'positive': True}, -2.0, 'a finite positive number'),
+    ({'positive': True}, math.nan, 'a finite positive number'),
+    ({'minimum': 1, 'whole': True}, 2.5, 'a whole number of at least 1'),
+    ({'minimum': 1, 'whole': True}, 0, 'a whole number of at least 1'),
+    ({'minimum': 1, 'whole': True}, '3', 'a whole number of at least 1'),
+    ({'positive': True, 'whole': True}, 0.5, 'a positive whole number'),
+])
+def test_numbers_out_of_range_are_refused_in_one_form(options, value, expected):
+    with pytest.raises(ConfigError) as error:
+        finite_number('~queue_size', value, **options)
+    assert str(error.value) == '~queue_size must be %s, got %r' % (expected, value)
+
+
+@pytest.mark.parametrize('value', [['fl', 'fr', 'rl', 'rr'], ['fl', 'fr', 'rl'], []])
+def test_lists_of_joint_names_are_passed_on(value):
+    assert joint_names('~wheel_names', value) == value  # their count: WheelReader's check
 
 
 @pytest.mark.parametrize('value', [
-    'front_left', ['fl', 'fr', 'rl'], ['fl', 'fr', 'rl', 'rr', 'x'], ['fl', 'fl', 'rl', 'rr'],
-    ['fl', 'fr', 'rl', 3], ('fl', 'fr', 'rl', 'rr'), [['fl'], 'fr', 'rl', 'rr'], None])
-def test_joint_names_other_than_four_distinct_strings_are_refused(value):
+    'front_left', 'abcd', ['fl', 'fr', 'rl', 3], ('fl', 'fr', 'rl', 'rr'),
+    [['fl'], 'fr', 'rl', 'rr'], None])
+def test_joint_names_other_than_a_list_of_strings_are_refused(value):
     with pytest.raises(ConfigError) as error:
         joint_names('~wheel_names', value)
-    message = str(error.value)
-    assert message.startswith('~wheel_names must be a list of four distinct joint names')
-    assert 'front_left, front_right, rear_left, rear_right' in message
-    assert message.endswith('got %r' % (value,))
+    assert str(error.value) == '~wheel_names must be a list of joint names (strings), got %r' \
+        % (value,)
 
 
 def test_parameters_are_read_and_checked(params):
@@ -63,9 +87,14 @@ def test_parameters_are_read_and_checked(params):
     assert number_param('~min_rpm', 100) == 100.0  # not set: the default
     with pytest.raises(ConfigError, match="initial_x must be a finite number, got 'one'"):
         number_param('initial_x', 0.0)
+    params['~queue_size'] = 7.0
+    assert number_param('~queue_size', 100, minimum=1, whole=True) == 7
+    with pytest.raises(ConfigError, match='^~max_dt must be a finite positive number of at '
+                                          'least 3, got 2$'):
+        number_param('~max_dt', 1.0, minimum=3, positive=True)
     assert wheel_names_param() == list(WHEELS)
-    params['~wheel_names'] = ['a', 'b']
-    with pytest.raises(ConfigError, match=r"^~wheel_names must be .* got \['a', 'b'\]$"):
+    params['~wheel_names'] = 'a'
+    with pytest.raises(ConfigError, match=r"^~wheel_names must be .* got 'a'$"):
         wheel_names_param()
 
 
@@ -104,16 +133,54 @@ def test_construct_node_turns_a_config_error_into_one_fatal_line_and_exit_2(monk
     assert len(logged) == 1
 
 
+WHEEL_NAMES_MESSAGE = ('wheel_names must be four distinct joint names (of front_left, '
+                       'front_right, rear_left, rear_right, in that order), got %r')
+
+
 @pytest.mark.parametrize('name, value, message', [
-    ('~slop', -0.01, '~slop must be 0 or positive'),
-    ('~queue_size', 0, '~queue_size must be a whole number, at least 1'),
-    ('~queue_size', 2.5, '~queue_size must be a whole number, at least 1'),
-    ('~print_period', 0.0, '~print_period must be positive'),
+    ('~slop', -0.01, '~slop must be a finite number of at least 0, got -0.01'),
+    ('~queue_size', 0, '~queue_size must be a whole number of at least 1, got 0'),
+    ('~queue_size', 2.5, '~queue_size must be a whole number of at least 1, got 2.5'),
+    ('~print_period', 0.0, '~print_period must be a finite positive number, got 0.0'),
+    ('~min_interval', 0.0, 'min_interval must be a finite positive number, got 0.0'),
+    ('~wheel_names', ['a', 'b', 'a', 'c'], WHEEL_NAMES_MESSAGE % ['a', 'b', 'a', 'c']),
+    ('~wheel_names', ['a', 'b', 'c'], WHEEL_NAMES_MESSAGE % ['a', 'b', 'c']),
 ])
-def test_calibration_node_refuses_bad_pairing_and_printing_values(params, monkeypatch, name,
-                                                                  value, message):
+def test_calibration_node_refuses_bad_parameters(params, name, value, message):
     from project1_calibration import node
-    monkeypatch.setattr(node.rospy, 'get_param', ros_params.rospy.get_param)
     params[name] = value
-    with pytest.raises(ConfigError, match='^%s.*, got %r$' % (re.escape(message), float(value))):
+    with pytest.raises(ConfigError) as error:
         node.CalibrationNode()
+    assert str(error.value) == message
+
+
+@pytest.mark.parametrize('name, value, message', [
+    ('~warning_period', 0, '~warning_period must be a finite positive number, got 0'),
+    ('~input_queue_size', 2.5, '~input_queue_size must be a whole number of at least 1, '
+                               'got 2.5'),
+    ('~input_queue_size', 0, '~input_queue_size must be a whole number of at least 1, got 0'),
+    ('~max_rate', -1.0, '~max_rate must be a finite number of at least 0, got -1.0'),
+    ('~diagnostics_period', 0.0, '~diagnostics_period must be a finite positive number, '
+                                 'got 0.0'),
+    ('~diagnostics_period', -1, '~diagnostics_period must be a finite positive number, got -1'),
+    ('~master_check_period', -0.5, '~master_check_period must be a finite number of at '
+                                   'least 0, got -0.5'),
+    ('~max_dt', 0.0, 'max_dt must be a finite positive number, got 0.0'),
+    ('~wheel_names', ['a', 'b', 'c', 'c'], WHEEL_NAMES_MESSAGE % ['a', 'b', 'c', 'c']),
+])
+def test_odometry_node_refuses_bad_parameters(params, name, value, message):
+    from project1 import odometry_node
+    params[name] = value
+    with pytest.raises(ConfigError) as error:
+        odometry_node.OdometryNode()
+    assert str(error.value) == message
+
+
+def test_odometry_node_parameters_with_their_documented_zero(params):
+    from project1 import odometry_node
+    params.update({'~max_rate': 0, '~master_check_period': 0, '~input_queue_size': 5.0})
+    node = object.__new__(odometry_node.OdometryNode)  # the parameters alone, no topics
+    node._read_parameters()
+    assert (node._max_rate, node._master_check_period) == (0.0, 0.0)  # no limit, no checks
+    assert node._input_limit == 5 and isinstance(node._input_limit, int)
+    assert (node._warning_period, node._diagnostics_period) == (5.0, 1.0)

@@ -89,9 +89,10 @@ class WheelReader:
     """Finds the four wheels in a JointState by name, remembering the last name order."""
 
     def __init__(self, wheel_names=WHEELS):
+        # the one check of the names' count (the nodes' ~wheel_names end here too)
         if len(wheel_names) != 4 or len(set(wheel_names)) != 4:
-            raise ValueError('four distinct wheel joint names are needed, got %r'
-                             % (list(wheel_names),))
+            raise ValueError('wheel_names must be four distinct joint names (of %s, in that '
+                             'order), got %r' % (', '.join(WHEELS), list(wheel_names)))
         self.wheel_names = tuple(wheel_names)
         self._names = None
         self._indices = None

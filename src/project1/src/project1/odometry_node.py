@@ -83,8 +83,8 @@ class OdometryNode:
         # cmd_vel -> wheels_rpm has its own lock: it shares nothing with the odometry state,
         # and waiting for the odometry lock would slow both paths down under load.
         self._rpm_lock = threading.Lock()
-        self._warnings = RateLimitedWarnings(number_param('~warning_period', 5.0))
         self._read_parameters()
+        self._warnings = RateLimitedWarnings(self._warning_period)
 
         self._odom_pub = rospy.Publisher('odom', Odometry, queue_size=PUBLISHER_QUEUE)
         self._twist_pub = rospy.Publisher('cmd_vel', TwistStamped, queue_size=PUBLISHER_QUEUE)
@@ -123,18 +123,6 @@ class OdometryNode:
         # queues the message, so the socket is drained as fast as the interpreter lets it and
         # the work thread catches up after (above ~50x rosbag play's default queue of 100
         # still overflows while this thread waits for the interpreter: play with --queue).
-        self._input_limit = number_param('~input_queue_size', 100000)
-        if self._input_limit < 1:
-            raise ConfigError('~input_queue_size must be at least 1, got %r' % self._input_limit)
-        # Updates per second at most: a backlog (a bag played at 100x) goes out at this
-        # pace, which subscribers such as rosbag record (a queue of 100 per topic) keep up
-        # with, instead of in bursts they drop, and the node takes about half a core for
-        # it, leaving the rest to the player and the recorder. 1000/s is 20 times the
-        # wheels' 49 Hz.
-        self._max_rate = number_param('~max_rate', 1000.0)
-        if self._max_rate < 0:
-            raise ConfigError('~max_rate must be 0 (no limit) or positive, got %r'
-                              % self._max_rate)
         self._input = queue.SimpleQueue()
         self._input_dropped = 0
         self._malformed = 0
@@ -144,13 +132,10 @@ class OdometryNode:
         self._wheel_sub = rospy.Subscriber('wheel_states', rospy.AnyMsg,
                                            self._queue_wheel_states, queue_size=None,
                                            tcp_nodelay=True)
-        # Wall-clock period: diagnostics keep coming while a bag's /clock is paused.
-        self._diagnostics_period = number_param('~diagnostics_period', 1.0)
         threading.Thread(target=self._diagnostics_loop, daemon=True).start()
-        # rospy does not register again with a restarted master; this does (0: off).
-        master_check_period = number_param('~master_check_period', 1.0)
-        if master_check_period > 0:
-            self._master_watch = MasterWatch(master_check_period)
+        # rospy does not register again with a restarted master; this does.
+        if self._master_check_period > 0:
+            self._master_watch = MasterWatch(self._master_check_period)
         rospy.loginfo('odometry ready: %s integration, velocities from %s, r=%.5f l=%.5f '
                       'w=%.5f N=%.3f T=%.3f, initial pose (%.3f, %.3f, %.3f)',
                       self._odometry.method.name, self._odometry.velocity_source.value,
@@ -159,6 +144,8 @@ class OdometryNode:
     # --- start-up -------------------------------------------------------------------------
 
     def _read_parameters(self):
+        """Every parameter, before anything is registered with the master: a bad one stops
+        the node (ConfigError) before it has a topic."""
         geometry, self._extrinsics = robot_params()
         wheel_names = wheel_names_param()
         try:
@@ -190,16 +177,28 @@ class OdometryNode:
                                             DEFAULT_POSE_COVARIANCE)
         self._twist_covariance = _covariance('~twist_covariance_diagonal',
                                              DEFAULT_TWIST_COVARIANCE)
+        self._warning_period = number_param('~warning_period', 5.0, positive=True)
+        self._input_limit = number_param('~input_queue_size', 100000, minimum=1, whole=True)
+        # Updates per second at most (0: no limit): a backlog (a bag played at 100x) goes out
+        # at this pace, which subscribers such as rosbag record (a queue of 100 per topic)
+        # keep up with, instead of in bursts they drop, and the node takes about half a core
+        # for it, leaving the rest to the player and the recorder. 1000/s is 20 times the
+        # wheels' 49 Hz.
+        self._max_rate = number_param('~max_rate', 1000.0, minimum=0)
+        # Wall-clock period: diagnostics keep coming while a bag's /clock is paused.
+        self._diagnostics_period = number_param('~diagnostics_period', 1.0, positive=True)
+        # s between the master checks of MasterWatch (0: off)
+        self._master_check_period = number_param('~master_check_period', 1.0, minimum=0)
 
     def _wait_for_own_cmd_vel(self):
         """Up to OWN_CMD_VEL_WAIT s for cmd_vel to reach this node, or the first wheels_rpm
         can be lost; asked of the publisher (it has a connection only after the handshake)
         by this node's name, since another subscriber (rosbag record) may come first."""
         me, deadline = rospy.get_caller_id(), time.monotonic() + OWN_CMD_VEL_WAIT
-        while not self._twist_pub.impl.has_connection(me):
-            if time.monotonic() > deadline or rospy.is_shutdown():
-                rospy.logdebug('cmd_vel not yet connected to this node after %.1f s; going on',
-                               OWN_CMD_VEL_WAIT)
+        while not self._twist_pub.impl.has_connection(me) and not rospy.is_shutdown():
+            if time.monotonic() > deadline:
+                rospy.logwarn('cmd_vel not yet connected to this node after %.1f s; going on '
+                              '(the first wheels_rpm may be lost)', OWN_CMD_VEL_WAIT)
                 return
             time.sleep(0.01)
 

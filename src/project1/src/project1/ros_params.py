@@ -1,9 +1,9 @@
 """The nodes' ROS parameters, read through rospy and checked (one place for every node).
 
-A bad value raises ``ConfigError`` naming the parameter; ``construct_node`` turns it into
-one fatal log line and exit status 2 instead of a traceback. The checks themselves
-(``finite_number``, ``joint_names``) are plain functions of a value, testable without a
-master.
+A bad value raises ``ConfigError`` naming the parameter, in one form ("~queue_size must be
+a whole number of at least 1, got 2.5"); ``construct_node`` turns it into one fatal log line
+and exit status 2 instead of a traceback. The checks themselves (``finite_number``,
+``joint_names``) are plain functions of a value, testable without a master.
 """
 
 import math
@@ -18,25 +18,34 @@ class ConfigError(ValueError):
     """A parameter a node cannot start with."""
 
 
-def finite_number(name, value):
-    """``value`` as a float: ConfigError unless it is a finite int or float (not a bool)."""
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise ConfigError('%s must be a finite number, got %r' % (name, value))
-    return float(value)
+def finite_number(name, value, minimum=None, positive=False, whole=False):
+    """``value`` as a float (an int when ``whole``): ConfigError unless it is a finite int or
+    float (not a bool), and also positive, at least ``minimum``, a whole number, as asked."""
+    accepted = (not isinstance(value, bool) and isinstance(value, (int, float))
+                and math.isfinite(value) and (not positive or value > 0)
+                and (minimum is None or value >= minimum)
+                and (not whole or value == int(value)))
+    if not accepted:
+        words = ['a'] + ([] if whole else ['finite']) + (['positive'] if positive else []) + \
+            ['whole number' if whole else 'number'] + \
+            ([] if minimum is None else ['of at least %g' % minimum])
+        raise ConfigError('%s must be %s, got %r' % (name, ' '.join(words), value))
+    return int(value) if whole else float(value)
 
 
 def joint_names(name, value):
-    """``value`` as a list of four distinct joint names (strings), else ConfigError."""
-    if not (isinstance(value, list) and all(isinstance(item, str) for item in value)
-            and len(set(value)) == len(value) == 4):
-        raise ConfigError('%s must be a list of four distinct joint names (of %s, in that '
-                          'order), got %r' % (name, ', '.join(WHEELS), value))
+    """``value`` if it is a list of joint names (strings), else ConfigError; that there are
+    four distinct ones is odometry.WheelReader's check, whose ValueError the nodes turn into
+    a ConfigError too."""
+    if not (isinstance(value, list) and all(isinstance(item, str) for item in value)):
+        raise ConfigError('%s must be a list of joint names (strings), got %r' % (name, value))
     return value
 
 
-def number_param(name, default):
-    """The parameter ``name`` (private with a ~), which must be a finite number."""
-    return finite_number(name, rospy.get_param(name, default))
+def number_param(name, default, minimum=None, positive=False, whole=False):
+    """The parameter ``name`` (private with a ~): a finite number, and positive, at least
+    ``minimum``, whole (then an int), as asked (``finite_number``)."""
+    return finite_number(name, rospy.get_param(name, default), minimum, positive, whole)
 
 
 def wheel_names_param():

@@ -64,20 +64,11 @@ class CalibrationNode:
         try:
             self._calibration = RunningCalibration(
                 self._nominal, self._extrinsics, wheel_names=wheel_names_param(), **limits)
-        except ValueError as error:  # signs and min_interval < max_interval
+        except ValueError as error:  # signs, min_interval < max_interval, wheel names
             raise ConfigError(str(error))
-        slop = number_param('~slop', 0.01)
-        if slop < 0.0:
-            raise ConfigError('~slop must be 0 or positive (seconds), got %r' % slop)
-        queue_size = number_param('~queue_size', 100)
-        if queue_size < 1 or queue_size != int(queue_size):
-            raise ConfigError('~queue_size must be a whole number, at least 1, got %r'
-                              % queue_size)
-        queue_size = int(queue_size)
-        self._print_period = number_param('~print_period', 2.0)
-        if self._print_period <= 0.0:
-            raise ConfigError('~print_period must be positive (seconds), got %r'
-                              % self._print_period)
+        slop = number_param('~slop', 0.01, minimum=0)
+        queue_size = number_param('~queue_size', 100, minimum=1, whole=True)
+        self._print_period = number_param('~print_period', 2.0, positive=True)
         self._output = os.path.abspath(os.path.expanduser(
             str(rospy.get_param('~output', DEFAULT_OUTPUT))))
         self._pairs = 0

@@ -88,6 +88,7 @@ def test_a_ground_truth_before_the_odometry_starts_takes_its_first_pose():
             assert world is None
             world = alignment.add_odometry(3.0, start)
         assert_pose(compose(world, start), (5.0, 6.0, 0.5))
+        assert alignment.warning is None  # no pose was forgotten: the odometry starts here
 
 
 def test_after_a_time_jump_back_the_poses_of_the_earlier_run_are_forgotten():
@@ -97,3 +98,62 @@ def test_after_a_time_jump_back_the_poses_of_the_earlier_run_are_forgotten():
     world = alignment.add_ground_truth(1.0, (0.0, 0.0, 0.0))
     assert_pose(alignment.odom_pose, odometry(1.0))
     assert_pose(compose(world, odometry(1.0)), (0.0, 0.0, 0.0))
+
+
+def test_the_history_keeps_the_last_pose_at_or_before_its_start():
+    alignment = FirstPoseAlignment(GroundTruthExtrinsics(), history=10.0)
+    feed(alignment, 0.0, 30.0)
+    alignment.add_odometry(30.01, odometry(30.01))
+    # 10 s of history from 30.01 start at 20.01: the pose at 20.0 is the odometry's then
+    alignment.add_ground_truth(20.005, (0.0, 0.0, 0.0))
+    assert_pose(alignment.odom_pose, odometry(20.0))
+    assert alignment.warning is None
+
+    alignment = FirstPoseAlignment(GroundTruthExtrinsics(), history=10.0)
+    feed(alignment, 0.0, 30.0)
+    alignment.add_odometry(30.01, odometry(30.01))
+    alignment.add_ground_truth(19.995, (0.0, 0.0, 0.0))  # before it: forgotten
+    assert_pose(alignment.odom_pose, odometry(20.0))
+    assert alignment.warning.startswith('the first ground-truth pose is 0.005 s (wheel clock) '
+                                        'older than the oldest odometry pose kept')
+
+
+def test_a_ground_truth_older_than_the_history_gets_the_oldest_pose_and_a_warning():
+    alignment = FirstPoseAlignment(MARKER, history=10.0)
+    feed(alignment, 0.0, 30.0)
+    marker = (4.0, 2.0, 0.3)
+    # wheel time 5.0: 15 s before the oldest pose kept (20.0), whose pose is the one used
+    world = alignment.add_ground_truth(5.0 + MARKER.time_offset, marker)
+    assert_pose(alignment.odom_pose, odometry(20.0))
+    assert_pose(MARKER.marker_from_base(compose(world, odometry(20.0))), marker)
+    assert alignment.warning == (
+        'the first ground-truth pose is 15.000 s (wheel clock) older than the oldest odometry '
+        'pose kept (10 s of history): that pose is put on it, so world -> odom is off by what '
+        'the robot moved in between')
+
+
+def test_after_set_pose_an_older_ground_truth_gets_the_next_pose():
+    """set_pose before the first ground truth: the poses before it are not on odom's new
+    path, so a ground truth stamped before it gets the first pose after it (as when the
+    odometry starts after the ground truth), without a warning; one after it, its own."""
+    def moved(t):
+        return (odometry(t)[0] + 7.0, odometry(t)[1] - 3.0, odometry(t)[2] + 1.0)
+
+    for ground_truth, odom_pose in ((1.0, moved(2.02)), (2.5, moved(2.5))):
+        alignment = FirstPoseAlignment(GroundTruthExtrinsics())
+        feed(alignment, 0.0, 2.0)
+        alignment.clear_history()
+        feed(alignment, 2.02, 3.0, pose=moved)
+        world = alignment.add_ground_truth(ground_truth, (1.0, 1.0, 0.0))
+        assert_pose(alignment.odom_pose, odom_pose)
+        assert_pose(compose(world, odom_pose), (1.0, 1.0, 0.0))
+        assert alignment.warning is None
+
+
+def test_set_pose_while_the_ground_truth_waits_for_the_odometry():
+    alignment = FirstPoseAlignment(GroundTruthExtrinsics())
+    feed(alignment, 0.0, 1.0)
+    assert alignment.add_ground_truth(1.5, (0.0, 0.0, 0.0)) is None
+    alignment.clear_history()  # the poses up to 1.0 are forgotten
+    assert alignment.add_odometry(1.6, (5.0, 5.0, 0.0)) is not None
+    assert alignment.odom_pose == (5.0, 5.0, 0.0)

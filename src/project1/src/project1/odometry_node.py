@@ -278,6 +278,13 @@ class OdometryNode:
                     self._warnings.warn(result.event, 'wheel_states: %s' % result.event.value)
             self._publish(stamp, result.x, result.y, result.theta,
                           result.vx, result.vy, result.omega)
+            # On the wheel clock only: set_pose's outputs, stamped after the last output or
+            # now, are not poses of the wheel messages' time line.
+            if self._alignment is not None:
+                world = self._alignment.add_odometry(result.stamp,
+                                                     (result.x, result.y, result.theta))
+                if world is not None:
+                    self._send_alignment(world)
 
     def _publish(self, stamp, x, y, theta, vx, vy, omega):
         """odom, TF and cmd_vel for one pose; called with the lock held, so outputs keep order."""
@@ -290,10 +297,6 @@ class OdometryNode:
         self._last_output_stamp = stamp
         self._twist_pub.publish(messages.twist)
         self._published += 1
-        if self._alignment is not None:
-            world = self._alignment.add_odometry(stamp.to_sec(), (x, y, theta))
-            if world is not None:
-                self._send_alignment(world)
 
     def _on_cmd_vel(self, msg):
         linear, angular = msg.twist.linear, msg.twist.angular
@@ -316,6 +319,9 @@ class OdometryNode:
             return SetPoseResponse('refused: %s; the pose is unchanged' % error)
         with self._lock:
             self._odometry.reset(pose)
+            if self._alignment is not None:
+                # world -> odom not settled yet: the poses kept are not on odom's new path
+                self._alignment.clear_history()
             # An instant after the last output, so that TF (which ignores a second transform
             # at a stamp it has) carries the new pose too; in rospy.Time, as float seconds
             # cannot hold nanoseconds at today's epoch.
@@ -353,14 +359,16 @@ class OdometryNode:
         if not all(math.isfinite(v) for v in marker):
             self._warnings.warn('ground_truth', 'ground truth pose with NaN ignored')
             return
-        self._ground_truth_sub.unregister()
+        # Each robot/pose publisher has its own callback thread: the first under the lock
+        # wins, and only it unregisters (rospy's unregister is not for concurrent calls).
         with self._lock:
             if self._alignment is None or self._alignment_header is not None:
-                return  # a message that came in while unregistering
+                return  # a message that came in while the winner unregisters
             self._alignment_header = (msg.header.stamp, msg.header.frame_id or self._world_frame)
             world = self._alignment.add_ground_truth(msg.header.stamp.to_sec(), marker)
             if world is not None:
                 self._send_alignment(world)
+        self._ground_truth_sub.unregister()
 
     def _send_alignment(self, world):
         """The static world -> odom; called with the lock held, once."""
@@ -380,6 +388,8 @@ class OdometryNode:
                       'the first ground-truth stamp %.3f put on its pose (%.3f, %.3f, %.3f)',
                       frame, self._odom_frame, wx, wy, wt, *alignment.odom_pose,
                       stamp.to_sec(), *alignment.base_pose)
+        if alignment.warning is not None:
+            rospy.logwarn('%s -> %s: %s', frame, self._odom_frame, alignment.warning)
 
     def _diagnostics_loop(self):
         while not rospy.is_shutdown():

@@ -14,6 +14,7 @@ tenths of a millisecond.
 """
 
 import argparse
+import copy
 import os
 import pathlib
 import shutil
@@ -59,6 +60,7 @@ class LatencyProbe:
         self.rospy = rospy
         self.sent = {}      # stamp (ns) -> perf_counter before publish
         self.latency = {}   # stamp (ns) -> seconds
+        self.arrivals = 0
         self._lock = threading.Lock()
         # queue_size=None: publish() sends before it returns (no queue thread in between);
         # rospy warns about that choice, which is deliberate here.
@@ -72,9 +74,26 @@ class LatencyProbe:
         now = time.perf_counter()
         key = msg.header.stamp.to_nsec()
         with self._lock:
+            self.arrivals += 1
             sent = self.sent.get(key)
             if sent is not None:
                 self.latency[key] = now - sent
+
+    def warm_up(self, msg, timeout=30.0):
+        """Publishes copies of ``msg``, stamped from 10 s before it on, until an odom arrives.
+
+        The subscriber's own connection count comes before the TCP handshake, so only an
+        arrival shows that the node's odom reaches the probe."""
+        deadline = time.monotonic() + timeout
+        stamp = msg.header.stamp - self.rospy.Duration(10.0)
+        while self.arrivals == 0:
+            if time.monotonic() > deadline:
+                raise BenchError('no /odom from the node within %g s' % timeout)
+            warm = copy.deepcopy(msg)
+            warm.header.stamp = stamp
+            self.publisher.publish(warm)
+            stamp += self.rospy.Duration(0.1)
+            time.sleep(0.1)
 
     def run(self, messages, rate, stamp_offset):
         """Publishes ``messages`` at ``rate`` x their bag timing; latencies in seconds."""
@@ -114,8 +133,9 @@ def measure(bag=DEFAULT_BAG, rates=(1.0, 20.0), seconds=20.0, port=11461, work_d
         import rospy
         rospy.init_node(CALLER.lstrip('/'), disable_signals=True)
         probe = LatencyProbe()
-        wait_for(lambda: probe.publisher.get_num_connections() >= 1
-                 and probe.subscriber.get_num_connections() >= 1, 30, 'connections to the node')
+        wait_for(lambda: probe.publisher.get_num_connections() >= 1, 30,
+                 'the node subscribing wheel_states')
+        probe.warm_up(wheel_messages(bag, 0.0)[0][1])
         shift = rospy.Duration(0)
         for rate in rates:
             # at most ``seconds`` of wall time per rate

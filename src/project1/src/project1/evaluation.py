@@ -54,6 +54,12 @@ class Trajectory:
         return (np.interp(times, self.stamps, self.x), np.interp(times, self.stamps, self.y),
                 np.interp(times, self.stamps, self.theta))
 
+    def between(self, start, end):
+        """The poses with stamps from ``start`` to ``end``."""
+        inside = (self.stamps >= start) & (self.stamps <= end)
+        return Trajectory(self.stamps[inside], self.x[inside], self.y[inside],
+                          self.theta[inside])
+
     def rest_until(self):
         """Last stamp before the pose first changes (the end of the initial standstill)."""
         moved = (self.x != self.x[0]) | (self.y != self.y[0]) | (self.theta != self.theta[0])

@@ -105,10 +105,15 @@ class Course:
     rpm: np.ndarray               # (n, 4) motor rad/min, NaN where absent
     ground_truth: object = None   # evaluation.GroundTruthSamples on the same time origin
     notes: list = field(default_factory=list)
+    source: object = None         # the whole Course a piece was cut from (None: itself)
 
     @property
     def duration(self):
         return float(self.stamps[-1] - self.stamps[0])
+
+    @property
+    def whole(self):
+        return self.source or self
 
 
 def prepare_course(data, name=None):
@@ -281,7 +286,12 @@ def parameter_value(geometry, extrinsics, name):
 
 class _TrajectoryFit:
     """Residuals of the courses' (bags' or windows') odometry against their ground truth,
-    for least_squares."""
+    for least_squares.
+
+    Each whole course is integrated once per evaluation and every window cut from it is
+    compared on that trajectory: a window aligns on its own first ground-truth pose, and the
+    integration does not depend on where it starts (a rigid transform), so this equals
+    integrating each window by itself, without doing it for each of the overlapping ones."""
 
     def __init__(self, courses, geometry, extrinsics, names):
         self.geometry, self.extrinsics = geometry, extrinsics
@@ -289,13 +299,16 @@ class _TrajectoryFit:
         self.parameters = [p for p in FIT_PARAMETERS if p.name in names]
         self.start = np.array([parameter_value(geometry, extrinsics, n) for n in names])
         self.scale = np.array([p.scale for p in self.parameters])
-        self.steps = [WheelSteps(course.stamps, course.ticks, geometry) for course in courses]
-        self.matches = []
-        for course, steps in zip(courses, self.steps):
-            nominal = steps.trajectory(geometry, FIT_METHOD)
-            self.matches.append(GroundTruthMatch(
-                course.ground_truth, course.stamps[0], course.stamps[-1],
-                nominal.rest_until(), extrinsics.time_offset))
+        wholes = list({id(course.whole): course.whole for course in courses}.values())
+        self.steps = [WheelSteps(whole.stamps, whole.ticks, geometry) for whole in wholes]
+        nominal = [steps.trajectory(geometry, FIT_METHOD) for steps in self.steps]
+        self.matches = []  # (index of the whole course, GroundTruthMatch)
+        for course in courses:
+            k = next(i for i, whole in enumerate(wholes) if whole is course.whole)
+            start, end = course.stamps[0], course.stamps[-1]
+            self.matches.append((k, GroundTruthMatch(
+                course.ground_truth, start, end, nominal[k].between(start, end).rest_until(),
+                extrinsics.time_offset)))
         self.evaluations = 0
 
     def values(self, q):
@@ -307,10 +320,10 @@ class _TrajectoryFit:
     def residuals(self, q):
         self.evaluations += 1
         geometry, extrinsics = self.models(q)
+        trajectories = [steps.trajectory(geometry, FIT_METHOD) for steps in self.steps]
         parts = []
-        for steps, match in zip(self.steps, self.matches):
-            trajectory = steps.trajectory(geometry, FIT_METHOD)
-            ex, ey, eyaw = match.errors(trajectory, extrinsics)
+        for k, match in self.matches:
+            ex, ey, eyaw = match.errors(trajectories[k], extrinsics)
             parts += [ex, ey, HEADING_WEIGHT * eyaw]
         return np.concatenate(parts)
 
@@ -330,7 +343,7 @@ class _TrajectoryFit:
 
     def streams(self):
         """Lengths of the residual blocks (per course and component), for the correlation."""
-        return [len(match.stamps) for match in self.matches for _ in range(3)]
+        return [len(match.stamps) for _, match in self.matches for _ in range(3)]
 
 
 def _correlation_time(residuals, lengths):
@@ -383,7 +396,7 @@ def course_piece(course, begin, end, margin=0.0, name=None):
                       yaw=gt.yaw[truth], excluded={})
     return replace(course, name=name or course.name, stamps=course.stamps[wheel],
                    ticks=course.ticks[wheel], rpm=course.rpm[wheel], ground_truth=samples,
-                   notes=[])
+                   notes=[], source=course.whole)
 
 
 def _windows(course, geometry, length, step):

@@ -107,6 +107,29 @@ class WheelReader:
             self._names, self._indices = list(names), indices
         return self._indices
 
+    def read(self, names, position, velocity, require_position=False,
+             require_velocity=False):
+        """The one check of a JointState's wheel fields, shared by the odometry, the bag
+        reader and the running calibration: ``(ticks, rpm)`` of the four wheels in
+        ``wheel_names`` order (None for an empty field), or the ``Skip`` saying why the
+        message cannot be used."""
+        indices = self.indices(names)
+        if indices is None:
+            return Skip.MISSING_WHEEL
+        count = len(names)
+        if (position and len(position) != count) or (velocity and len(velocity) != count):
+            return Skip.LENGTH_MISMATCH
+        if require_position and not position:
+            return Skip.NO_POSITION
+        if require_velocity and not velocity:
+            return Skip.NO_VELOCITY
+        ticks = _pick(position, indices) if position else None
+        rpm = _pick(velocity, indices) if velocity else None
+        if (ticks is not None and not _all_finite(ticks)) or \
+                (rpm is not None and not _all_finite(rpm)):
+            return Skip.NON_FINITE
+        return ticks, rpm
+
 
 def _pick(values, indices):
     a, b, c, d = indices
@@ -170,22 +193,12 @@ class WheelOdometry:
         skip = self._check_stamp(stamp)
         if skip is not None:
             return skip
-        indices = self.reader.indices(names)
-        if indices is None:
-            return Skip.MISSING_WHEEL
-        count = len(names)
-        if (position and len(position) != count) or (velocity and len(velocity) != count):
-            return Skip.LENGTH_MISMATCH
-        ticks = _pick(position, indices) if position else None
-        rpm = _pick(velocity, indices) if velocity else None
-        if self.velocity_source is VelocitySource.TICKS and ticks is None:
-            return Skip.NO_POSITION
-        if self.velocity_source is VelocitySource.RPM and rpm is None:
-            return Skip.NO_VELOCITY
-        if (ticks is not None and not _all_finite(ticks)) or \
-                (rpm is not None and not _all_finite(rpm)):
-            return Skip.NON_FINITE
-        return self._integrate(stamp, ticks, rpm)
+        wheels = self.reader.read(names, position, velocity,
+                                  self.velocity_source is VelocitySource.TICKS,
+                                  self.velocity_source is VelocitySource.RPM)
+        if wheels.__class__ is Skip:
+            return wheels
+        return self._integrate(stamp, wheels[0], wheels[1])
 
     def _check_stamp(self, stamp):
         if not math.isfinite(stamp):

@@ -24,7 +24,7 @@ from project1.bag_io import write_course_bag
 from project1.evaluation import Evaluation, relative_error
 from project1.frames import GroundTruthExtrinsics, compose
 from project1.kinematics import MecanumKinematics, RobotGeometry
-from project1.odometry import WheelOdometry
+from project1.config import OdometryNodeConfig
 from project1.params_file import write_params_file
 from project1.simulator import SimulationConfig, simulate
 
@@ -44,7 +44,7 @@ def bags(tmp_path_factory):
     write_course_bag(in_bag, recording)
     params = str(directory / 'true.yaml')
     write_params_file(params, TRUE_GEOMETRY, TRUE_EXTRINSICS)
-    offline.odometry_from_bag(in_bag, out_bag, WheelOdometry(MecanumKinematics(TRUE_GEOMETRY)))
+    offline.odometry_from_bag(in_bag, out_bag, OdometryNodeConfig(geometry=TRUE_GEOMETRY))
     return {'in': in_bag, 'out': out_bag, 'params': params}
 
 
@@ -122,7 +122,7 @@ def test_agrees_with_evo_ape(bags, tmp_path):
 
 
 def test_odometry_computed_from_the_input_bag_equals_the_output_bags(bags, tmp_path):
-    odometry = WheelOdometry(MecanumKinematics(TRUE_GEOMETRY))
+    odometry = OdometryNodeConfig(geometry=TRUE_GEOMETRY)
     from_in = evaluate_bag.evaluate_bag(bags['in'], odometry, TRUE_EXTRINSICS)
     from_out = evaluate_bag.evaluate_bag(bags['out'], extrinsics=TRUE_EXTRINSICS)
     assert from_in.source.startswith('/wheel_states integrated')

@@ -1,9 +1,10 @@
 """odometry_from_bag (project1.offline) and its bag I/O (project1.rawbag).
 
-The outputs are checked against independent computations: SPEC section 2's final poses on
-the course bags, the vectorised integration of project1.evaluation (another code path),
-the SPEC inverse kinematics written out here; the bag files against rosbag's own reader
-and `rosbag reindex`. Bad input gives one line on stderr and exit status 2.
+The outputs are checked against independent computations: the original node's final poses
+on the course bags (docs/robot_and_data.md, Final poses on the course bags), the vectorised
+integration of project1.evaluation (another code path), the inverse kinematics written out
+here; the bag files against rosbag's own reader and `rosbag reindex`. Bad input gives one
+line on stderr and exit status 2.
 """
 
 import math
@@ -30,15 +31,16 @@ from project1.evaluation import odometry_trajectory
 from project1.frames import GroundTruthExtrinsics
 from project1.integration import IntegrationMethod
 from project1.kinematics import WHEELS, MecanumKinematics, RobotGeometry
-from project1.odometry import WheelOdometry
+from project1.config import OdometryNodeConfig
 from project1.params_file import write_params_file
 from project1.simulator import SimulationConfig, simulate
 
 T0 = 1649348542.0
 TRUE_GEOMETRY = RobotGeometry(wheel_radius=0.0745, wheel_position_x=0.21,
                               wheel_position_y=0.16, encoder_cpr=38.2)
-# SPEC section 2: final poses with the nominal parameters, from (0, 0, 0).
-SPEC_FINAL_POSES = {
+# The original node's final poses with the nominal parameters, from (0, 0, 0)
+# (docs/robot_and_data.md, Final poses on the course bags).
+ORIGINAL_FINAL_POSES = {
     ('bag1', 'euler'): (-0.002273724, 0.086357377, 0.011351735),
     ('bag1', 'rk'): (-0.002332132, 0.086394690, 0.011351735),
     ('bag2', 'euler'): (0.639877189, 1.672805951, -0.131963919),
@@ -76,8 +78,8 @@ def messages_by_topic(path, topics):
 
 def run_offline(sim_bag, tmp_path, method=IntegrationMethod.EULER, name='out.bag'):
     out = str(tmp_path / name)
-    odometry = WheelOdometry(MecanumKinematics(TRUE_GEOMETRY), method=method)
-    summary = offline.odometry_from_bag(sim_bag, out, odometry)
+    config = OdometryNodeConfig(geometry=TRUE_GEOMETRY, method=method)
+    summary = offline.odometry_from_bag(sim_bag, out, config)
     return out, summary
 
 
@@ -195,7 +197,7 @@ def test_poses_equal_an_independent_integration(sim_bag, tmp_path, recording, me
         vx, vy, wz = twist.twist.linear.x, twist.twist.linear.y, twist.twist.angular.z
         assert (vx, vy, wz) == (m.twist.twist.linear.x, m.twist.twist.linear.y,
                                 m.twist.twist.angular.z)
-        to_rpm = 60.0 * g.gear_ratio / g.wheel_radius  # SPEC section 2, physical labels
+        to_rpm = 60.0 * g.gear_ratio / g.wheel_radius  # inverse kinematics, physical labels
         expected = ((vx - vy - lever * wz) * to_rpm, (vx + vy + lever * wz) * to_rpm,
                     (vx + vy - lever * wz) * to_rpm, (vx - vy + lever * wz) * to_rpm)
         np.testing.assert_allclose((rpm.rpm_fl, rpm.rpm_fr, rpm.rpm_rl, rpm.rpm_rr),
@@ -231,13 +233,14 @@ def test_other_tf_publishers_are_kept(sim_bag, tmp_path):
     assert frames.count('laser') == 1 and frames.count('base_link') == summary.wheel_messages
 
 
-@pytest.mark.parametrize('bag, method', sorted(SPEC_FINAL_POSES))
-def test_course_bags_final_pose_is_specs(bag, method, tmp_path):
+@pytest.mark.parametrize('bag, method', sorted(ORIGINAL_FINAL_POSES))
+def test_course_bags_final_pose_is_the_original_nodes(bag, method, tmp_path):
     path = str(course_bag(bag))
     out = str(tmp_path / 'out.bag')
     odometry, _ = offline.odometry_for(None, IntegrationMethod.parse(method))
     summary = offline.odometry_from_bag(path, out, odometry)
-    np.testing.assert_allclose(summary.final_pose, SPEC_FINAL_POSES[bag, method], atol=1e-9)
+    np.testing.assert_allclose(summary.final_pose, ORIGINAL_FINAL_POSES[bag, method],
+                               atol=1e-9)
     last, _ = messages_by_topic(out, ['/odom'])['/odom'][-1]
     assert (last.pose.pose.position.x, last.pose.pose.position.y) == summary.final_pose[:2]
 

@@ -32,6 +32,7 @@ from .evaluation import (EvaluationError, Trajectory, evaluate, ground_truth_sam
 from .frames import yaw_from_quaternion
 from .offline import ODOM_TOPIC, OfflineSummary, add_odometry_arguments, decode_message, \
     no_progress, odometry_for, odometry_from_arguments, wheel_updates
+from .pipeline import OdometryPipeline, seconds
 from .progress import ProgressLine
 from .rawbag import read_bag
 
@@ -69,8 +70,9 @@ def _bag_trajectory(path, messages, topic):
 
 
 def _computed_trajectory(path, messages, odometry, wheel_topic, progress=None):
-    rows = [(stamp.to_sec(), result.x, result.y, result.theta) for stamp, result in
-            wheel_updates(path, messages, odometry, wheel_topic, OfflineSummary(), progress)]
+    rows = [(seconds(output.stamp), output.x, output.y, output.theta) for output in
+            wheel_updates(path, messages, OdometryPipeline(odometry), wheel_topic,
+                          OfflineSummary(), progress)]
     rows = np.asarray(rows, dtype=float).reshape(-1, 4)
     rows = rows[increasing_stamps(rows[:, 0])]
     return Trajectory(rows[:, 0], rows[:, 1], rows[:, 2], rows[:, 3])
@@ -94,7 +96,7 @@ def evaluate_bag(path, odometry=None, extrinsics=None, recompute=False, odom_top
         trajectory = _computed_trajectory(path, messages, odometry, wheel_topic,
                                           progress('odometry %s' % path))
         source = '%s integrated (%s, r=%.6f l=%.5f w=%.5f N=%.4f T=%.3f; %d poses)' % (
-            wheel_topic, odometry.method.name, *odometry.kinematics.geometry.as_dict().values(),
+            wheel_topic, odometry.method.name, *odometry.geometry.as_dict().values(),
             len(trajectory.stamps))
     poses = PoseCollector()
     for message in messages:

@@ -8,10 +8,10 @@ rospy registers a node's topics and services once. When the master restarts unde
 running node, the new master knows nothing of it: no publisher finds its subscriptions, no
 client its services, and rospy says nothing. ``MasterWatch`` asks the master every
 ``period`` seconds whether it knows this node; when the master is back without it, it
-registers every publisher, subscriber and service again through rospy's own registration
-manager (which also connects the subscribers to the publishers the master names), so the
-node carries on with its state. If that is impossible it shuts the node down with a message
-saying why, for ``respawn``.
+registers every publisher, subscriber and service again (project1.rospy_internals, which
+also connects the subscribers to the publishers the master names), so the node carries on
+with its state. If that is impossible it shuts the node down with a message saying why,
+for ``respawn``.
 """
 
 import socket
@@ -22,8 +22,8 @@ import xmlrpc.client
 
 import rosgraph
 import rospy
-from rospy.impl.registration import Registration, RegManager, get_registration_listeners, \
-    get_service_manager, get_topic_manager
+
+from .rospy_internals import register_again
 
 
 def wait_for_master(node_name, poll_period=0.5):
@@ -35,13 +35,6 @@ def wait_for_master(node_name, poll_period=0.5):
     sys.stderr.flush()
     while not rosgraph.is_master_online(uri):
         time.sleep(poll_period)
-
-
-def _registration_manager():
-    for listener in get_registration_listeners().listeners:
-        if isinstance(listener, RegManager):
-            return listener
-    return None
 
 
 class MasterWatch:
@@ -82,21 +75,14 @@ class MasterWatch:
         self._register_again()
 
     def _register_again(self):
-        manager = _registration_manager()
-        if manager is None:
+        rospy.logwarn('the ROS master restarted and does not know this node: registering '
+                      'its topics and services again')
+        registered = register_again()
+        if registered is None:
             rospy.logfatal('the ROS master restarted and does not know this node, and rospy '
                            'offers no way to register again: shutting down')
             rospy.signal_shutdown('ROS master restarted')
             return
-        rospy.logwarn('the ROS master restarted and does not know this node: registering '
-                      'its topics and services again')
-        topics, services = get_topic_manager(), get_service_manager()
-        registrations = (
-            [(topic, type_, Registration.PUB) for topic, type_ in topics.get_publications()]
-            + [(topic, type_, Registration.SUB) for topic, type_ in topics.get_subscriptions()]
-            + [(service, uri, Registration.SRV) for service, uri in services.get_services()])
-        for name, type_or_uri, kind in registrations:
-            manager.reg_added(name, type_or_uri, kind)
         self._reachable = True
         rospy.loginfo('registered again with the ROS master: %d publishers, subscribers and '
-                      'services', len(registrations))
+                      'services', registered)

@@ -1,12 +1,11 @@
-"""The odometry's output messages, built the same way live and offline (message types, no rospy).
+"""The pipeline's output records as ROS messages, built the same way live and offline
+(message types only, no rospy).
 
 ``OdometryMessages`` holds one odom, cmd_vel and /tf message, prepared once, and refills them
-for each pose; ``WheelSpeedMessage`` does the same for wheels_rpm from a body twist. The live
-node publishes them (rospy serialises on publish) and ``project1.offline`` writes them to a
-bag (rosbag serialises on write), so refilling is safe in both.
+from each ``pipeline.OdometryOutput``; ``WheelSpeedMessage`` does the same for wheels_rpm.
+The live node publishes them (rospy serialises on publish) and ``project1.offline`` writes
+them to a bag (serialised at once), so refilling is safe in both.
 """
-
-import math
 
 from geometry_msgs.msg import TransformStamped, TwistStamped
 from nav_msgs.msg import Odometry
@@ -14,26 +13,29 @@ from tf2_msgs.msg import TFMessage
 
 from project1.msg import WheelSpeed
 
+from .config import DEFAULT_POSE_COVARIANCE, DEFAULT_TWIST_COVARIANCE
 from .frames import quaternion_from_yaw
+from .pipeline import NANOSECONDS
 
 ODOM_FRAME = 'odom'
 BASE_FRAME = 'base_link'
-# Planar odometry: x, y and yaw are estimated; z, roll and pitch are not (large variance).
-DEFAULT_POSE_COVARIANCE = [1e-3, 1e-3, 1e6, 1e6, 1e6, 1e-2]
-DEFAULT_TWIST_COVARIANCE = [1e-3, 1e-3, 1e6, 1e6, 1e6, 1e-2]
 
 
-def covariance_matrix(diagonal, name='covariance'):
-    """The row-major 6x6 matrix with ``diagonal``; ValueError unless six finite positives."""
-    try:
-        values = [float(v) for v in diagonal]
-    except (TypeError, ValueError):
-        raise ValueError('%s must be a list of six numbers' % name)
-    if len(values) != 6 or not all(math.isfinite(v) and v > 0.0 for v in values):
-        raise ValueError('%s must be six finite positive variances, got %r' % (name, values))
+def stamp_ns(time):
+    """A ROS time (genpy/rospy Time) as integer nanoseconds."""
+    return time.secs * NANOSECONDS + time.nsecs
+
+
+def set_stamp(time, stamp):
+    """Sets a message's ROS time in place to ``stamp`` (ns)."""
+    time.secs, time.nsecs = divmod(stamp, NANOSECONDS)
+
+
+def covariance_matrix(diagonal):
+    """The row-major 6x6 matrix with ``diagonal`` (six variances, checked by config)."""
     matrix = [0.0] * 36
-    for i, value in enumerate(values):
-        matrix[7 * i] = value
+    for i, value in enumerate(diagonal):
+        matrix[7 * i] = float(value)
     return matrix
 
 
@@ -41,13 +43,13 @@ class OdometryMessages:
     """odom (pose and body twist), cmd_vel (the body twist) and the odom -> base_link TF."""
 
     def __init__(self, odom_frame=ODOM_FRAME, base_frame=BASE_FRAME,
-                 pose_covariance=None, twist_covariance=None):
+                 pose_covariance=DEFAULT_POSE_COVARIANCE,
+                 twist_covariance=DEFAULT_TWIST_COVARIANCE):
         self.odom = Odometry()
         self.odom.header.frame_id = odom_frame
         self.odom.child_frame_id = base_frame
-        self.odom.pose.covariance = pose_covariance or covariance_matrix(DEFAULT_POSE_COVARIANCE)
-        self.odom.twist.covariance = twist_covariance or covariance_matrix(
-            DEFAULT_TWIST_COVARIANCE)
+        self.odom.pose.covariance = covariance_matrix(pose_covariance)
+        self.odom.twist.covariance = covariance_matrix(twist_covariance)
         self.twist = TwistStamped()
         self.twist.header.frame_id = base_frame
         self.twist.twist = self.odom.twist.twist  # one twist object, filled once
@@ -55,24 +57,27 @@ class OdometryMessages:
         self.transform.header.frame_id = odom_frame
         self.transform.child_frame_id = base_frame
         self.tf = TFMessage([self.transform])
+        self._stamp = None
 
-    def fill(self, stamp, x, y, theta, vx, vy, omega):
-        """Refills odom and cmd_vel with the pose and twist (the TF only on ``fill_tf``)."""
-        _, _, self._qz, self._qw = quaternion_from_yaw(theta)
+    def fill(self, output):
+        """Refills odom and cmd_vel with an OdometryOutput (the TF only on ``fill_tf``)."""
+        stamp = output.stamp
+        self._stamp = stamp
+        _, _, self._qz, self._qw = quaternion_from_yaw(output.theta)
         odom = self.odom
-        odom.header.stamp = stamp
+        set_stamp(odom.header.stamp, stamp)
         position = odom.pose.pose.position
-        position.x, position.y = x, y
+        position.x, position.y = output.x, output.y
         orientation = odom.pose.pose.orientation
         orientation.z, orientation.w = self._qz, self._qw
         twist = odom.twist.twist
-        twist.linear.x, twist.linear.y, twist.angular.z = vx, vy, omega
-        self.twist.header.stamp = stamp
+        twist.linear.x, twist.linear.y, twist.angular.z = output.vx, output.vy, output.omega
+        set_stamp(self.twist.header.stamp, stamp)
 
     def fill_tf(self):
         """Refills the TF with the pose of the last ``fill``."""
         transform = self.transform
-        transform.header.stamp = self.odom.header.stamp
+        set_stamp(transform.header.stamp, self._stamp)
         translation = transform.transform.translation
         position = self.odom.pose.pose.position
         translation.x, translation.y = position.x, position.y
@@ -81,20 +86,28 @@ class OdometryMessages:
 
 
 class WheelSpeedMessage:
-    """wheels_rpm: the motor speeds (the bags' rad/min) that a body twist asks of each wheel."""
+    """wheels_rpm from a ``pipeline.WheelSpeedOutput``."""
 
-    def __init__(self, kinematics, base_frame=BASE_FRAME):
-        self.kinematics = kinematics
+    def __init__(self, base_frame=BASE_FRAME):
         self.msg = WheelSpeed()
         self.msg.header.frame_id = base_frame
 
-    def fill(self, stamp, vx, vy, omega):
-        kin = self.kinematics
-        u_fl, u_fr, u_rl, u_rr = kin.wheels_from_twist(vx, vy, omega)
+    def fill(self, output):
         msg = self.msg
-        msg.header.stamp = stamp
-        msg.rpm_fl = kin.rpm_from_wheel_speed(u_fl)
-        msg.rpm_fr = kin.rpm_from_wheel_speed(u_fr)
-        msg.rpm_rl = kin.rpm_from_wheel_speed(u_rl)
-        msg.rpm_rr = kin.rpm_from_wheel_speed(u_rr)
+        set_stamp(msg.header.stamp, output.stamp)
+        msg.rpm_fl, msg.rpm_fr = output.rpm_fl, output.rpm_fr
+        msg.rpm_rl, msg.rpm_rr = output.rpm_rl, output.rpm_rr
         return msg
+
+
+def world_transform(world):
+    """The static world -> odom TransformStamped of a ``pipeline.WorldFromOdom``."""
+    transform = TransformStamped()
+    set_stamp(transform.header.stamp, world.stamp)
+    transform.header.frame_id = world.frame_id
+    transform.child_frame_id = world.child_frame_id
+    transform.transform.translation.x = world.x
+    transform.transform.translation.y = world.y
+    _, _, qz, qw = quaternion_from_yaw(world.theta)
+    transform.transform.rotation.z, transform.transform.rotation.w = qz, qw
+    return transform

@@ -1,23 +1,24 @@
 """``odometry_from_bag``: the live node's outputs computed over a bag, without a master.
 
-The same ``WheelOdometry`` and the same message building (project1.odometry_messages) as
-fw_omnidirectional_robot_node, driven by the bag instead of a subscriber. The wheel
-messages are taken in bag-time order (the order rosbag play publishes them in), and each
-gives, like the live node: /odom, /tf (odom -> base_link, not repeated for a repeated
-stamp) and /cmd_vel stamped with the JointState's header stamp, and /wheels_rpm computed
-from that cmd_vel (the node listens to its own cmd_vel). Header seq numbers count from 1
-per topic, as a rospy publisher numbers them. Each output is recorded at its stamp (bag
-time = header stamp); the input messages are copied unchanged (bytes, bag times,
-connection headers), except those the new outputs replace: every input message on /odom,
-/cmd_vel and /wheels_rpm, and the /tf messages of an odometry node (caller id
-.../fw_omnidirectional_robot_node, e.g. a previous output); other /tf publishers' transforms
-stay. The output bag is written sorted by bag time, like a recording.
+The same pipeline (project1.pipeline) and the same message building
+(project1.odometry_messages) as fw_omnidirectional_robot_node, driven by the bag instead of
+subscribers. The wheel messages are taken in bag-time order (the order rosbag play
+publishes them in); each output is what the node publishes for it: /odom, /tf when the
+pipeline says it is due, /cmd_vel, and /wheels_rpm from the pipeline's cmd_vel rule applied
+to that cmd_vel (the node listens to its own cmd_vel). Header seq numbers count from 1 per
+topic, as a rospy publisher numbers them. Each output is recorded at its stamp (bag time =
+header stamp); the input messages are copied unchanged (bytes, bag times, connection
+headers), except those the new outputs replace: every input message on /odom, /cmd_vel and
+/wheels_rpm, and the /tf messages of an odometry node (caller id
+.../fw_omnidirectional_robot_node, e.g. a previous output); other /tf publishers'
+transforms stay. The output bag is written sorted by bag time, like a recording.
 
-Bags are read and written whole with project1.rawbag (rosbag's per-message API would cost
-more than everything else together; docs/benchmarks.md has the figures).
+Bags are read and written with project1.rawbag (rosbag's per-message API would cost more
+than everything else together; docs/benchmarks.md has the figures).
 """
 
 import argparse
+import dataclasses
 import io
 import os
 import sys
@@ -31,11 +32,13 @@ from tf2_msgs.msg import TFMessage
 from project1.msg import WheelSpeed
 
 from .bag_io import WHEEL_TOPIC, WHEEL_TYPE, CourseBagError, check_topic, no_usable_messages
+from .config import OdometryNodeConfig
 from .frames import GroundTruthExtrinsics
 from .integration import IntegrationMethod
-from .kinematics import MecanumKinematics, RobotGeometry
-from .odometry import Event, Pose2D, Skip, VelocitySource, WheelOdometry
-from .odometry_messages import OdometryMessages, WheelSpeedMessage
+from .kinematics import RobotGeometry
+from .odometry import Event, Pose2D, VelocitySource
+from .odometry_messages import OdometryMessages, WheelSpeedMessage, stamp_ns
+from .pipeline import OdometryPipeline
 from .params_file import load_params_file
 from .progress import ProgressLine
 from .rawbag import Connection, RawMessage, read_bag, write_bag
@@ -74,20 +77,22 @@ def output_connection(topic, msg_type):
 class BagOutputs:
     """The live node's publishing as serialised messages: the same messages, seq and stamps."""
 
-    def __init__(self, kinematics, publish_tf=True):
-        self.messages = OdometryMessages()
-        self.wheel_speed = WheelSpeedMessage(kinematics)
-        self.publish_tf = publish_tf
+    def __init__(self, pipeline):
+        config = pipeline.config
+        self.pipeline = pipeline
+        self.messages = OdometryMessages(config.odom_frame, config.base_frame,
+                                         config.pose_covariance_diagonal,
+                                         config.twist_covariance_diagonal)
+        self.wheel_speed = WheelSpeedMessage(config.base_frame)
         self.connections = {topic: output_connection(topic, msg_type)
                             for topic, msg_type in OUTPUT_TYPES.items()
-                            if publish_tf or topic != TF_TOPIC}
+                            if config.publish_tf or topic != TF_TOPIC}
         self.written = {topic: 0 for topic in self.connections}
         # rospy's publisher numbers a top-level header (all outputs but TFMessage have one)
         self._numbered = {topic for topic in self.connections
                           if 'header' in OUTPUT_TYPES[topic].__slots__}
         self.records = []  # RawMessages in publication order
         self._buffer = io.BytesIO()
-        self._last_tf_stamp = None
 
     def _write(self, topic, msg, stamp):
         count = self.written[topic] + 1
@@ -98,19 +103,23 @@ class BagOutputs:
         buffer.seek(0)
         buffer.truncate()
         msg.serialize(buffer)
-        self.records.append(RawMessage(self.connections[topic], stamp.secs, stamp.nsecs,
+        secs, nsecs = divmod(stamp, 1000000000)
+        self.records.append(RawMessage(self.connections[topic], secs, nsecs,
                                        buffer.getvalue()))
 
-    def update(self, stamp, x, y, theta, vx, vy, omega):
+    def update(self, output):
+        """The messages the node publishes for one pipeline.OdometryOutput."""
         messages = self.messages
-        messages.fill(stamp, x, y, theta, vx, vy, omega)
+        messages.fill(output)
+        stamp = output.stamp
         self._write(ODOM_TOPIC, messages.odom, stamp)
-        if self.publish_tf and stamp != self._last_tf_stamp:
+        if output.tf:
             messages.fill_tf()
             self._write(TF_TOPIC, messages.tf, stamp)
-            self._last_tf_stamp = stamp
         self._write(CMD_VEL_TOPIC, messages.twist, stamp)
-        self._write(WHEELS_RPM_TOPIC, self.wheel_speed.fill(stamp, vx, vy, omega), stamp)
+        wheel_speed = self.pipeline.cmd_vel(stamp, output.vx, output.vy, output.omega)
+        if wheel_speed is not None:
+            self._write(WHEELS_RPM_TOPIC, self.wheel_speed.fill(wheel_speed), stamp)
 
 
 def no_progress(label):
@@ -118,9 +127,9 @@ def no_progress(label):
     return None
 
 
-def odometry_from_bag(in_path, out_path, odometry, wheel_topic=WHEEL_TOPIC, publish_tf=True,
-                      progress=no_progress):
-    """Runs ``odometry`` (a WheelOdometry) over IN.bag and writes OUT.bag; an OfflineSummary.
+def odometry_from_bag(in_path, out_path, config, wheel_topic=WHEEL_TOPIC, progress=no_progress):
+    """Runs the pipeline of ``config`` (a config.OdometryNodeConfig) over IN.bag and writes
+    OUT.bag; an OfflineSummary.
 
     ``progress(label)`` gives the optional callable(done, total) of each phase ('reading
     IN.bag', 'odometry IN.bag', 'writing OUT.bag'), e.g. ``ProgressLine``. CourseBagError
@@ -133,11 +142,11 @@ def odometry_from_bag(in_path, out_path, odometry, wheel_topic=WHEEL_TOPIC, publ
     check_topic(in_path, {c.topic: c.datatype for c in connections}, wheel_topic, WHEEL_TYPE,
                 required=True)
     summary = OfflineSummary()
-    outputs = BagOutputs(odometry.kinematics, publish_tf)
-    for stamp, result in wheel_updates(in_path, inputs, odometry, wheel_topic, summary,
-                                       progress('odometry %s' % in_path)):
-        outputs.update(stamp, result.x, result.y, result.theta, result.vx, result.vy,
-                       result.omega)
+    pipeline = OdometryPipeline(config)
+    outputs = BagOutputs(pipeline)
+    for output in wheel_updates(in_path, inputs, pipeline, wheel_topic, summary,
+                                progress('odometry %s' % in_path)):
+        outputs.update(output)
     kept = [message for message in inputs if not _replaced(message.connection)]
     summary.copied = len(kept)
     summary.replaced = len(inputs) - len(kept)
@@ -173,10 +182,11 @@ def decode_message(path, message, msg_type, topic):
     return msg
 
 
-def wheel_updates(in_path, inputs, odometry, wheel_topic, summary, progress=None):
-    """(stamp, OdometryUpdate) of each wheel message among ``inputs`` (RawMessages in bag
-    order) that ``odometry`` used; skips and re-anchoring events are counted in ``summary``."""
-    update = odometry.update
+def wheel_updates(in_path, inputs, pipeline, wheel_topic, summary, progress=None):
+    """The pipeline.OdometryOutput of each wheel message among ``inputs`` (RawMessages in bag
+    order) that ``pipeline`` used; the pipeline's counts of skips and re-anchoring events
+    end in ``summary``."""
+    wheel_states = pipeline.wheel_states
     total = sum(1 for message in inputs if message.connection.topic == wheel_topic)
     if progress:
         progress(0, total)
@@ -187,17 +197,17 @@ def wheel_updates(in_path, inputs, odometry, wheel_topic, summary, progress=None
         summary.wheel_messages += 1
         if progress and summary.wheel_messages % PROGRESS_EVERY == 0:
             progress(summary.wheel_messages, total)
-        stamp = msg.header.stamp
-        result = update(stamp.to_sec(), msg.name, msg.position, msg.velocity)
-        if result.__class__ is Skip:
-            summary.skipped[result] = summary.skipped.get(result, 0) + 1
-            continue
-        if result.event is not None and result.event is not Event.FIRST:
-            summary.events[result.event] = summary.events.get(result.event, 0) + 1
-        summary.final_pose = (result.x, result.y, result.theta)
-        yield stamp, result
+        output = wheel_states(stamp_ns(msg.header.stamp), msg.name, msg.position,
+                              msg.velocity)
+        if output is not None:
+            summary.final_pose = (output.x, output.y, output.theta)
+            yield output
     if progress:
         progress(total, total)
+    counts = pipeline.counts
+    summary.skipped = {why: n for why, n in counts.skipped.items() if n}
+    summary.events = {event: n for event, n in counts.events.items()
+                      if n and event is not Event.FIRST}
     if summary.final_pose is None:
         raise no_usable_messages(in_path, wheel_topic,
                                  {why.value: n for why, n in summary.skipped.items()})
@@ -211,15 +221,17 @@ def _remove(path):
 
 
 def odometry_for(params_path=None, method=IntegrationMethod.EULER,
-                 velocity_source=VelocitySource.TICKS, initial_pose=Pose2D()):
-    """(WheelOdometry, GroundTruthExtrinsics) from a params file (nominal without one)."""
+                 velocity_source=VelocitySource.TICKS, initial_pose=Pose2D(), publish_tf=True):
+    """(OdometryNodeConfig, GroundTruthExtrinsics) from a params file (nominal without one)."""
     if params_path:
         geometry, extrinsics = load_params_file(params_path, complete=True)
     else:
         geometry, extrinsics = RobotGeometry(), GroundTruthExtrinsics()
-    odometry = WheelOdometry(MecanumKinematics(geometry), method=method,
-                             velocity_source=velocity_source, initial_pose=initial_pose)
-    return odometry, extrinsics
+    config = OdometryNodeConfig(geometry=geometry, extrinsics=extrinsics, method=method,
+                                velocity_source=VelocitySource.parse(
+                                    getattr(velocity_source, 'value', velocity_source)),
+                                initial_pose=initial_pose, publish_tf=publish_tf)
+    return config, extrinsics
 
 
 def add_odometry_arguments(parser):
@@ -262,24 +274,25 @@ def main(argv=None):
     parser = _parser()
     args = parser.parse_args(argv)
     try:
-        odometry, _ = odometry_from_arguments(args)
-        summary = odometry_from_bag(args.input, args.output, odometry, args.wheel_topic,
-                                    publish_tf=not args.no_tf, progress=ProgressLine)
+        config, _ = odometry_from_arguments(args)
+        config = dataclasses.replace(config, publish_tf=not args.no_tf)
+        summary = odometry_from_bag(args.input, args.output, config, args.wheel_topic,
+                                    progress=ProgressLine)
     except (ValueError, OSError) as error:  # CourseBagError, ParamsFileError are ValueErrors
         parser.exit(2, 'odometry_from_bag: error: %s\n' % error)
     except KeyboardInterrupt:
         _remove(args.output)
         parser.exit(130, 'odometry_from_bag: interrupted, %s removed\n' % args.output)
-    _print_summary(args, odometry, summary)
+    _print_summary(args, config, summary)
 
 
-def _print_summary(args, odometry, summary, stream=sys.stdout):
+def _print_summary(args, config, summary, stream=sys.stdout):
     x, y, theta = summary.final_pose
     stream.write('wrote %s: %d wheel messages -> %s; %d input messages copied; '
                  '%s integration; final pose x=%.6f y=%.6f theta=%.6f\n'
                  % (args.output, summary.wheel_messages,
                     ', '.join('%d %s' % (n, topic) for topic, n in summary.written.items()),
-                    summary.copied, odometry.method.name, x, y, theta))
+                    summary.copied, config.method.name, x, y, theta))
     if summary.replaced:
         stream.write('  %d input messages on the output topics were replaced\n'
                      % summary.replaced)

@@ -1,0 +1,52 @@
+"""project1.rospy_internals: what the node uses of rospy's private API is still there and
+behaves as the node relies on (this fails when an update of rospy changes it)."""
+
+import io
+import struct
+
+import genpy
+import rospy.msg
+from sensor_msgs.msg import JointState
+
+from project1 import rospy_internals
+from project1.rospy_internals import LazyJointState, decode
+
+
+def test_every_private_name_used_is_there():
+    assert rospy_internals.missing() == []
+
+
+def wire(*messages):
+    """Serialised messages as on a TCPROS connection: each behind its 4-byte length."""
+    buffer = io.BytesIO()
+    for msg in messages:
+        body = io.BytesIO()
+        msg.serialize(body)
+        buffer.write(struct.pack('<I', len(body.getvalue())) + body.getvalue())
+    return buffer
+
+
+def test_rospy_hands_the_lazy_message_its_bytes_and_the_work_thread_decodes_them():
+    msg = JointState()
+    msg.header.stamp = genpy.Time(1649348542, 123456789)
+    msg.name = ['front_left', 'front_right', 'rear_left', 'rear_right']
+    msg.position = [1.0, 2.0, 3.0, 4.0]
+    buffer = wire(msg, msg)
+    received = []
+    # rospy's own receive step, as its socket thread runs it for a subscription
+    rospy.msg.deserialize_messages(buffer, received, LazyJointState)
+    assert len(received) == 2 and all(isinstance(m, LazyJointState) for m in received)
+    decoded, problem = decode(received[0])
+    assert problem is None and decoded == msg
+
+
+def test_the_lazy_message_is_a_joint_state_to_rospy():
+    assert LazyJointState._type == JointState._type == 'sensor_msgs/JointState'
+    assert LazyJointState._md5sum == JointState._md5sum
+
+
+def test_bytes_that_are_no_joint_state_are_a_problem_not_an_exception():
+    lazy = LazyJointState().deserialize(b'\x01\x02\x03')
+    msg, problem = decode(lazy)
+    assert msg is None
+    assert problem.startswith('it does not deserialise as sensor_msgs/JointState')

@@ -36,8 +36,24 @@ def test_rospy_hands_the_lazy_message_its_bytes_and_the_work_thread_decodes_them
     # rospy's own receive step, as its socket thread runs it for a subscription
     rospy.msg.deserialize_messages(buffer, received, LazyJointState)
     assert len(received) == 2 and all(isinstance(m, LazyJointState) for m in received)
-    decoded, problem = decode(received[0])
+    decoded, problem = decode(received[0], JointState())
     assert problem is None and decoded == msg
+
+
+def test_a_reused_message_decodes_each_message_whole():
+    into = JointState()
+    for names in (['a', 'b', 'c', 'd', 'e'], ['a']):
+        msg = JointState(name=names, position=[1.0] * len(names))
+        received = []
+        rospy.msg.deserialize_messages(wire(msg), received, LazyJointState)
+        decoded, _ = decode(received[0], into)
+        assert decoded is into and decoded == msg
+
+
+def test_the_sender_is_the_connection_header_callerid():
+    lazy = LazyJointState()
+    lazy._connection_header = {'callerid': '/fw_omnidirectional_robot_node', 'type': 'x'}
+    assert rospy_internals.sender(lazy) == '/fw_omnidirectional_robot_node'
 
 
 def test_the_lazy_message_is_a_joint_state_to_rospy():
@@ -47,6 +63,6 @@ def test_the_lazy_message_is_a_joint_state_to_rospy():
 
 def test_bytes_that_are_no_joint_state_are_a_problem_not_an_exception():
     lazy = LazyJointState().deserialize(b'\x01\x02\x03')
-    msg, problem = decode(lazy)
+    msg, problem = decode(lazy, JointState())
     assert msg is None
     assert problem.startswith('it does not deserialise as sensor_msgs/JointState')

@@ -3,8 +3,8 @@
 The wiring of rospy to project1.pipeline, which holds every rule: this module reads the
 configuration (project1.config), translates messages to and from the pipeline's records
 (project1.odometry_messages), and serialises the callbacks that rospy runs in different
-threads with one lock around the odometry (cmd_vel -> wheels_rpm has its own: it shares
-nothing with the odometry state, and waiting for that lock would slow both under load).
+threads with one lock around the odometry (other nodes' cmd_vel -> wheels_rpm has its own:
+it shares nothing with the odometry state, and waiting for that lock would slow both).
 """
 
 import threading
@@ -16,6 +16,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from dynamic_reconfigure.server import Server as ReconfigureServer
 from geometry_msgs.msg import PoseStamped, TwistStamped
 from nav_msgs.msg import Odometry
+from sensor_msgs.msg import JointState
 from tf2_msgs.msg import TFMessage
 
 from project1.cfg import dynamic_recConfig
@@ -36,7 +37,7 @@ SET_POSE_RESPONSE = 'a new pose has been set'
 # Messages per subscriber connection: a bag played at 200x makes a backlog of thousands,
 # and dropping any of them is what this node must not do (a full queue is a few tens of MB).
 PUBLISHER_QUEUE = 100000
-OWN_CMD_VEL_WAIT = 2.0  # s at start-up for cmd_vel to reach the node itself
+LazyTwistStamped = rospy_internals.lazy(TwistStamped)
 DIAGNOSTIC_LEVELS = {'OK': DiagnosticStatus.OK, 'WARN': DiagnosticStatus.WARN}
 
 
@@ -53,7 +54,10 @@ class OdometryNode:
         self._messages = OdometryMessages(config.odom_frame, config.base_frame,
                                           config.pose_covariance_diagonal,
                                           config.twist_covariance_diagonal)
-        self._wheel_speed = WheelSpeedMessage(config.base_frame)
+        self._wheel_speed = WheelSpeedMessage(config.base_frame)        # own cmd_vel
+        self._other_wheel_speed = WheelSpeedMessage(config.base_frame)  # other nodes'
+        self._joint_state = JointState()  # decoded into, by the work thread only
+        self._twist = TwistStamped()      # decoded into, under _rpm_lock
 
         self._odom_pub = rospy.Publisher('odom', Odometry, queue_size=PUBLISHER_QUEUE)
         self._twist_pub = rospy.Publisher('cmd_vel', TwistStamped, queue_size=PUBLISHER_QUEUE)
@@ -69,9 +73,13 @@ class OdometryNode:
             self._static_tf = tf2_ros.StaticTransformBroadcaster()
             self._ground_truth_sub = rospy.Subscriber(
                 config.ground_truth_topic, PoseStamped, self._on_ground_truth, queue_size=1)
-        self._cmd_vel_sub = rospy.Subscriber('cmd_vel', TwistStamped, self._on_cmd_vel,
+        # cmd_vel of other nodes -> wheels_rpm, as the original's subscription to cmd_vel;
+        # the wheels_rpm of the node's own cmd_vel go out with it (_publish), so the
+        # subscription does not connect to the node itself.
+        self._own_name = rospy.get_caller_id()
+        self._cmd_vel_sub = rospy.Subscriber('cmd_vel', LazyTwistStamped, self._on_cmd_vel,
                                              queue_size=None)
-        self._wait_for_own_cmd_vel()
+        rospy_internals.refuse_own_publisher(self._cmd_vel_sub)
         self._backlog = PacedBacklog(config.input_queue_size, config.max_rate)
         threading.Thread(target=self._backlog.run, name='odometry', daemon=True,
                          args=(self._on_wheel_states, lambda: not rospy.is_shutdown())).start()
@@ -88,18 +96,6 @@ class OdometryNode:
                       g.wheel_position_x, g.wheel_position_y, g.encoder_cpr, g.gear_ratio,
                       pose.x, pose.y, pose.theta)
 
-    def _wait_for_own_cmd_vel(self):
-        """Up to OWN_CMD_VEL_WAIT s for cmd_vel to reach this node, or the first wheels_rpm
-        can be lost; asked by this node's name, since another subscriber may come first."""
-        me, deadline = rospy.get_caller_id(), time.monotonic() + OWN_CMD_VEL_WAIT
-        while not rospy_internals.publisher_has_subscriber(self._twist_pub, me) \
-                and not rospy.is_shutdown():
-            if time.monotonic() > deadline:
-                rospy.logwarn('cmd_vel not yet connected to this node after %.1f s; going on '
-                              '(the first wheels_rpm may be lost)', OWN_CMD_VEL_WAIT)
-                return
-            time.sleep(0.01)
-
     # --- callbacks ------------------------------------------------------------------------
 
     def _queue_wheel_states(self, lazy):
@@ -110,7 +106,7 @@ class OdometryNode:
                 'processed (~input_queue_size)' % self.config.input_queue_size)
 
     def _on_wheel_states(self, lazy):
-        msg, problem = rospy_internals.decode(lazy)
+        msg, problem = rospy_internals.decode(lazy, self._joint_state)
         with self._lock:
             if msg is None:
                 self.pipeline.malformed(problem)
@@ -123,7 +119,8 @@ class OdometryNode:
                     self._send_alignment(output.world_from_odom)
 
     def _publish(self, output):
-        """odom, TF and cmd_vel of one output; called with the lock held, so they keep order."""
+        """odom, TF, cmd_vel and its wheels_rpm of one output; called with the lock held, so
+        they keep order."""
         messages = self._messages
         messages.fill(output)
         self._odom_pub.publish(messages.odom)
@@ -131,16 +128,23 @@ class OdometryNode:
             messages.fill_tf()
             self._tf_pub.publish(messages.tf)
         self._twist_pub.publish(messages.twist)
+        self._rpm_pub.publish(self._wheel_speed.fill(output.wheel_speed))
 
-    def _on_cmd_vel(self, msg):
-        linear, angular = msg.twist.linear, msg.twist.angular
+    def _on_cmd_vel(self, lazy):
+        if rospy_internals.sender(lazy) == self._own_name:
+            return
         # Each cmd_vel publisher has its own callback thread; the lock keeps the shared
-        # message whole.
+        # messages whole.
         with self._rpm_lock:
+            msg, problem = rospy_internals.decode(lazy, self._twist)
+            if msg is None:
+                self.pipeline.warnings.warn('cmd_vel decode', 'cmd_vel ignored: %s' % problem)
+                return
+            linear, angular = msg.twist.linear, msg.twist.angular
             output = self.pipeline.cmd_vel(stamp_ns(msg.header.stamp), linear.x, linear.y,
                                            angular.z)
             if output is not None:
-                self._rpm_pub.publish(self._wheel_speed.fill(output))
+                self._rpm_pub.publish(self._other_wheel_speed.fill(output))
 
     def _on_set_pose(self, request):
         with self._lock:

@@ -4,9 +4,8 @@ The same pipeline (project1.pipeline) and the same message building
 (project1.odometry_messages) as fw_omnidirectional_robot_node, driven by the bag instead of
 subscribers. The wheel messages are taken in bag-time order (the order rosbag play
 publishes them in); each output is what the node publishes for it: /odom, /tf when the
-pipeline says it is due, /cmd_vel, and /wheels_rpm from the pipeline's cmd_vel rule applied
-to that cmd_vel (the node listens to its own cmd_vel). Header seq numbers count from 1 per
-topic, as a rospy publisher numbers them. Each output is recorded at its stamp (bag time =
+pipeline says it is due, /cmd_vel, and /wheels_rpm of that cmd_vel. Header seq numbers
+count from 1 per topic, as a rospy publisher numbers them. Each output is recorded at its stamp (bag time =
 header stamp); the input messages are copied unchanged (bytes, bag times, connection
 headers), except those the new outputs replace: every input message on /odom, /cmd_vel and
 /wheels_rpm, and the /tf messages of an odometry node (caller id
@@ -79,7 +78,6 @@ class BagOutputs:
 
     def __init__(self, pipeline):
         config = pipeline.config
-        self.pipeline = pipeline
         self.messages = OdometryMessages(config.odom_frame, config.base_frame,
                                          config.pose_covariance_diagonal,
                                          config.twist_covariance_diagonal)
@@ -117,9 +115,7 @@ class BagOutputs:
             messages.fill_tf()
             self._write(TF_TOPIC, messages.tf, stamp)
         self._write(CMD_VEL_TOPIC, messages.twist, stamp)
-        wheel_speed = self.pipeline.cmd_vel(stamp, output.vx, output.vy, output.omega)
-        if wheel_speed is not None:
-            self._write(WHEELS_RPM_TOPIC, self.wheel_speed.fill(wheel_speed), stamp)
+        self._write(WHEELS_RPM_TOPIC, self.wheel_speed.fill(output.wheel_speed), stamp)
 
 
 def no_progress(label):

@@ -7,8 +7,9 @@ publishers, so that the rospy node (project1.odometry_node) and ``odometry_from_
 - a wheel reading (stamp, names, positions, velocities) -> an ``OdometryOutput`` (odom pose
   and body twist, whether a TF is due, the world -> odom transform once it is settled) or
   None when the reading is skipped (counted, with a rate-limited warning);
-- a cmd_vel -> the ``WheelSpeedOutput`` of wheels_rpm (the node listens to its own cmd_vel,
-  so offline the same call is made for each cmd_vel output);
+- a cmd_vel of another node -> the ``WheelSpeedOutput`` of wheels_rpm; the node's own
+  cmd_vel gets its wheels_rpm with the output itself (``OdometryOutput.wheel_speed``), as the
+  original node's subscription to its own cmd_vel gave it;
 - set_pose, a change of integration method, a ground-truth pose, an undecodable message;
 - ``diagnostics`` -> the ``DiagnosticSummary`` the node publishes.
 
@@ -67,17 +68,20 @@ class RateLimitedWarnings:
 
 
 class OdometryOutput:
-    """One odometry update: the pose in odom and the body twist at ``stamp`` (ns); ``tf``
-    whether the odom -> base_link transform is due; ``world_from_odom`` a ``WorldFromOdom``
+    """One odometry update: the pose in odom and the body twist at ``stamp`` (ns), which go
+    out as odom and cmd_vel; ``tf`` whether the odom -> base_link transform is due;
+    ``wheel_speed`` the wheels_rpm of that cmd_vel; ``world_from_odom`` a ``WorldFromOdom``
     when this update settled the alignment, else None."""
 
-    __slots__ = ('stamp', 'x', 'y', 'theta', 'vx', 'vy', 'omega', 'tf', 'world_from_odom')
+    __slots__ = ('stamp', 'x', 'y', 'theta', 'vx', 'vy', 'omega', 'tf', 'wheel_speed',
+                 'world_from_odom')
 
-    def __init__(self, stamp, x, y, theta, vx, vy, omega, tf):
+    def __init__(self, stamp, x, y, theta, vx, vy, omega, tf, wheel_speed):
         self.stamp = stamp
         self.x, self.y, self.theta = x, y, theta
         self.vx, self.vy, self.omega = vx, vy, omega
         self.tf = tf
+        self.wheel_speed = wheel_speed
         self.world_from_odom = None
 
 
@@ -224,6 +228,9 @@ class OdometryPipeline:
             self.counts.cmd_vel_rejected += 1
             self.warnings.warn('cmd_vel', 'cmd_vel ignored: a velocity is NaN or infinite')
             return None
+        return self._wheel_speed(stamp, vx, vy, omega)
+
+    def _wheel_speed(self, stamp, vx, vy, omega):
         kin = self.kinematics
         u_fl, u_fr, u_rl, u_rr = kin.wheels_from_twist(vx, vy, omega)
         rpm = kin.rpm_from_wheel_speed
@@ -276,7 +283,8 @@ class OdometryPipeline:
         tf = self._publish_tf and stamp != self._last_output_stamp
         self._last_output_stamp = stamp
         self.counts.published += 1
-        return OdometryOutput(stamp, x, y, theta, vx, vy, omega, tf)
+        return OdometryOutput(stamp, x, y, theta, vx, vy, omega, tf,
+                              self._wheel_speed(stamp, vx, vy, omega))
 
     def _settle(self, world):
         alignment, self._alignment = self._alignment, None

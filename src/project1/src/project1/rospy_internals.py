@@ -1,17 +1,23 @@
 """Every use of rospy's private API in this project, in one place, and why it is needed.
 
-rospy offers no public way to do these three things, which the odometry node needs:
+rospy offers no public way to do these things, which the odometry node needs:
 
 1. Read a typed subscription's messages without deserialising them in the socket thread.
    rospy deserialises in the thread that reads the socket, and a message that does not
-   deserialise makes rospy close the connection to its publisher. ``LazyJointState`` is a
+   deserialise makes rospy close the connection to its publisher. ``lazy(JointState)`` is a
    sensor_msgs/JointState to rospy (same type and md5sum: ``rostopic info`` shows the type,
    and rospy refuses a publisher of another type at the handshake) whose ``deserialize``
    only keeps the bytes: the work thread decodes them (``decode``) and skips a bad one.
    This relies on rospy calling ``deserialize(bytes)`` on a fresh ``data_class()``.
-2. Ask a publisher whether a given subscriber has completed its connection (the node waits
-   for its own cmd_vel subscription, or its first wheels_rpm is lost):
-   ``Publisher.impl.has_connection``.
+2. Keep a subscription from connecting to the node's own publisher of the same topic
+   (``refuse_own_publisher``). The node subscribes to cmd_vel, which it also publishes, as
+   the original does; the wheels_rpm of its own cmd_vel go out with it, so a connection to
+   itself would only carry every cmd_vel back to be dropped, at the cost of a socket write,
+   a read and two thread switches per message. rospy connects a subscription to every
+   publisher the master names, itself included, through ``_SubscriberImpl.add_connection``,
+   whose refusal rospy handles by closing the connection before it is opened.
+   ``sender`` (the callerid of the connection header rospy attaches to each message) drops
+   anything of its own that would still come.
 3. Register a node's topics and services again with a master that restarted under it:
    rospy registers once, at creation; its registration manager (``rospy.impl.registration``)
    is what would do it again.
@@ -20,12 +26,14 @@ rospy offers no public way to do these three things, which the odometry node nee
 and the node refuses to start without it rather than misbehave.
 """
 
+import struct
+
 import genpy
 from sensor_msgs.msg import JointState
 
 
-class LazyJointState(JointState):
-    __slots__ = ('_buff', '_connection_header')
+def lazy(message_class):
+    """A subclass of ``message_class`` that rospy fills with the serialised bytes only."""
 
     def __init__(self):  # rospy makes one per message: no field defaults to build
         pass
@@ -34,18 +42,41 @@ class LazyJointState(JointState):
         self._buff = buff
         return self
 
+    return type('Lazy' + message_class.__name__, (message_class,), {
+        '__slots__': ('_buff', '_connection_header'), '__init__': __init__,
+        'deserialize': deserialize})
 
-def decode(lazy):
-    """(JointState, None), or (None, why it cannot be used)."""
+
+LazyJointState = lazy(JointState)
+
+
+def decode(lazy_message, into):
+    """Deserialises a lazy message's bytes into the message ``into`` (reused: no fields to
+    build); (into, None), or (None, why it cannot be used)."""
     try:
-        return JointState().deserialize(lazy._buff), None
-    except (genpy.DeserializationError, ValueError, TypeError) as error:
-        return None, 'it does not deserialise as sensor_msgs/JointState (%s)' % error
+        return into.deserialize(lazy_message._buff), None
+    except (genpy.DeserializationError, ValueError, TypeError, struct.error) as error:
+        return None, 'it does not deserialise as %s (%s)' % (into._type, error)
 
 
-def publisher_has_subscriber(publisher, caller_id):
-    """Whether ``publisher`` has a completed connection to the node ``caller_id``."""
-    return publisher.impl.has_connection(caller_id)
+def sender(message):
+    """The caller id of the node that published a message rospy delivered."""
+    return message._connection_header.get('callerid')
+
+
+def refuse_own_publisher(subscriber):
+    """Keeps ``subscriber`` (a rospy.Subscriber) from connecting to this node's publisher."""
+    import rospy
+    impl = subscriber.impl
+    add_connection = impl.add_connection
+    own_uri = rospy.get_node_uri()
+
+    def add_connection_unless_own(connection):
+        if connection.endpoint_id == own_uri:
+            return False
+        return add_connection(connection)
+
+    impl.add_connection = add_connection_unless_own
 
 
 def _registration_manager():
@@ -78,8 +109,9 @@ def missing():
     """The private names used here that the installed rospy lacks (empty: all there)."""
     import rospy.impl.registration as registration
     import rospy.impl.tcpros_base as tcpros_base
+    import rospy.impl.tcpros_pubsub as tcpros_pubsub
     import rospy.msg as rospy_msg
-    import rospy.topics as topics
+    import rospy.topics as topics  # noqa: F401
     wanted = [
         (registration, ('Registration', 'RegManager', 'get_registration_listeners',
                         'get_service_manager', 'get_topic_manager')),
@@ -87,8 +119,9 @@ def missing():
         (getattr(registration, 'Registration', None), ('PUB', 'SUB', 'SRV')),
         (registration.get_registration_listeners()
          if hasattr(registration, 'get_registration_listeners') else None, ('listeners',)),
-        (getattr(topics, '_PublisherImpl', None), ('has_connection',)),
         (getattr(topics, '_TopicManager', None), ('get_publications', 'get_subscriptions')),
+        (getattr(topics, '_SubscriberImpl', None), ('add_connection',)),
+        (getattr(tcpros_pubsub, 'TCPROSHandler', None), ('create_transport',)),
         (rospy_msg, ('deserialize_messages',)),
         (getattr(tcpros_base, 'TCPROSTransport', None), ('receive_once',)),
     ]

@@ -3,8 +3,11 @@ behaves as the node relies on (this fails when an update of rospy changes it).""
 
 import io
 import struct
+import time
+import types
 
 import genpy
+import pytest
 import rospy.msg
 from sensor_msgs.msg import JointState
 
@@ -66,3 +69,87 @@ def test_bytes_that_are_no_joint_state_are_a_problem_not_an_exception():
     msg, problem = decode(lazy, JointState())
     assert msg is None
     assert problem.startswith('it does not deserialise as sensor_msgs/JointState')
+
+
+class FakeTransport:
+    """What rospy's QueuedConnection uses of a TCPROSTransport."""
+
+    def __init__(self):
+        self.done = False
+        self.writes = []
+        self.fail = None
+
+    def set_cleanup_callback(self, callback):
+        self.cleanup = callback
+
+    def write_data(self, data):
+        if self.fail:
+            raise self.fail
+        self.writes.append(data)
+
+
+class FakePublisherImpl:
+    """What batch_writes uses of a rospy _PublisherImpl."""
+
+    def __init__(self, queue_size):
+        self.queue_size = queue_size
+        self.added = []
+
+    def add_connection(self, connection):
+        self.added.append(connection)
+        return True
+
+
+def batched_connection(transport, queue_size=0):
+    publisher = types.SimpleNamespace(impl=FakePublisherImpl(queue_size))
+    rospy_internals.batch_writes(publisher)
+    assert publisher.impl.queue_size is None  # rospy adds the connections unwrapped
+    assert publisher.impl.add_connection(transport)
+    return publisher.impl.added[0]
+
+
+def stop(connection, transport):
+    transport.done = True
+    with connection._lock:
+        connection._cond_data_available.notify()
+    connection._thread.join(timeout=5)
+    assert not connection._thread.is_alive()
+
+
+def wait_written(transport, size):
+    deadline = time.monotonic() + 5
+    while sum(len(w) for w in transport.writes) < size and time.monotonic() < deadline:
+        time.sleep(0.001)
+
+
+def test_batched_writes_keep_every_message_in_order():
+    transport = FakeTransport()
+    connection = batched_connection(transport)
+    messages = [b'%04d' % k for k in range(2000)]
+    for data in messages:
+        assert connection.write_data(data)
+    wait_written(transport, 8000)
+    assert b''.join(transport.writes) == b''.join(messages)
+    assert len(transport.writes) < len(messages)  # batched: fewer writes than messages
+    connection.write_data(b'late')  # a writer that waits is woken for a single message
+    wait_written(transport, 8004)
+    assert transport.writes[-1] == b'late'
+    time.sleep(0.01)
+    stop(connection, transport)
+
+
+def test_a_full_batched_queue_drops_the_oldest_and_errors_reach_the_publisher():
+    transport = FakeTransport()
+    transport.fail = OSError('broken pipe')
+    connection = batched_connection(transport, queue_size=2)
+    with connection._lock:  # the writer cannot take them: the queue keeps its last two
+        for data in (b'a', b'b', b'c'):
+            connection.write_data(data)
+        assert connection._queue == [b'b', b'c']
+    wait_written(transport, 0)
+    deadline = time.monotonic() + 5
+    while connection._error is None and time.monotonic() < deadline:
+        time.sleep(0.001)
+    with pytest.raises(OSError, match='broken pipe'):
+        connection.write_data(b'd')
+    stop(connection, transport)

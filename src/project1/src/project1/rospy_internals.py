@@ -18,7 +18,14 @@ rospy offers no public way to do these things, which the odometry node needs:
    whose refusal rospy handles by closing the connection before it is opened.
    ``sender`` (the callerid of the connection header rospy attaches to each message) drops
    anything of its own that would still come.
-3. Register a node's topics and services again with a master that restarted under it:
+3. Write each publisher connection's messages in batches. rospy gives each subscriber
+   connection of a publisher with a queue its own writer thread (``QueuedConnection``), and
+   every publish notifies that thread and yields the interpreter to it (``time.sleep(0)``):
+   per wheel message the node pays four forced thread switches and four socket writes per
+   subscriber. ``batch_writes`` gives its publishers connections that wake the writer only
+   when it waits for data, and write what has queued up in one ``sendall``; the order per
+   connection, the queue bound and the error handling are rospy's own.
+4. Register a node's topics and services again with a master that restarted under it:
    rospy registers once, at creation; its registration manager (``rospy.impl.registration``)
    is what would do it again.
 
@@ -79,6 +86,61 @@ def refuse_own_publisher(subscriber):
     impl.add_connection = add_connection_unless_own
 
 
+def _batched_connection_class():
+    from rospy.impl.tcpros_pubsub import QueuedConnection
+
+    class BatchedConnection(QueuedConnection):
+        """rospy's QueuedConnection, without a thread switch per message."""
+
+        def write_data(self, data):
+            with self._lock:
+                if self._error:  # from the writer thread: raised to the publisher, as rospy
+                    error, self._error = self._error, None
+                    raise error
+                queue = self._queue
+                if self._queue_size > 0 and len(queue) == self._queue_size:
+                    del queue[0]
+                queue.append(data)
+                if len(queue) == 1:  # the writer waits only on an empty queue
+                    self._cond_data_available.notify()
+            return True
+
+        def _run(self):
+            connection = self._connection
+            while not connection.done:
+                with self._lock:
+                    while not self._queue and not connection.done:
+                        self._cond_data_available.wait()
+                    queue, self._queue = self._queue, []
+                if queue:
+                    try:
+                        # TCPROS is a stream of length-prefixed messages: one write for all
+                        connection.write_data(queue[0] if len(queue) == 1 else b''.join(queue))
+                    except Exception as error:
+                        with self._lock:
+                            self._error = error
+
+    return BatchedConnection
+
+
+_BATCHED_CONNECTION = None
+
+
+def batch_writes(publisher):
+    """Gives ``publisher`` (a rospy.Publisher with a queue_size) batched connections."""
+    global _BATCHED_CONNECTION
+    if _BATCHED_CONNECTION is None:
+        _BATCHED_CONNECTION = _batched_connection_class()
+    impl = publisher.impl
+    queue_size, impl.queue_size = impl.queue_size, None  # rospy then adds them unwrapped
+    add_connection = impl.add_connection
+
+    def add_batched_connection(connection):
+        return add_connection(_BATCHED_CONNECTION(connection, queue_size))
+
+    impl.add_connection = add_batched_connection
+
+
 def _registration_manager():
     from rospy.impl.registration import RegManager, get_registration_listeners
     for listener in get_registration_listeners().listeners:
@@ -122,6 +184,8 @@ def missing():
         (getattr(topics, '_TopicManager', None), ('get_publications', 'get_subscriptions')),
         (getattr(topics, '_SubscriberImpl', None), ('add_connection',)),
         (getattr(tcpros_pubsub, 'TCPROSHandler', None), ('create_transport',)),
+        (getattr(tcpros_pubsub, 'QueuedConnection', None), ('write_data', '_run')),
+        (getattr(topics, '_PublisherImpl', None), ('add_connection', 'set_queue_size')),
         (rospy_msg, ('deserialize_messages',)),
         (getattr(tcpros_base, 'TCPROSTransport', None), ('receive_once',)),
     ]

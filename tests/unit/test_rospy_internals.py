@@ -3,6 +3,7 @@ behaves as the node relies on (this fails when an update of rospy changes it).""
 
 import io
 import struct
+import threading
 import time
 import types
 
@@ -140,13 +141,25 @@ def test_batched_writes_keep_every_message_in_order():
 
 def test_a_full_batched_queue_drops_the_oldest_and_errors_reach_the_publisher():
     transport = FakeTransport()
-    transport.fail = OSError('broken pipe')
+    gate = threading.Event()
+    write = transport.write_data
+
+    def blocked_write(data):
+        gate.wait(5)
+        write(data)
+
+    transport.write_data = blocked_write
     connection = batched_connection(transport, queue_size=2)
-    with connection._lock:  # the writer cannot take them: the queue keeps its last two
-        for data in (b'a', b'b', b'c'):
-            connection.write_data(data)
+    connection.write_data(b'x')
+    deadline = time.monotonic() + 5
+    while connection._queue and time.monotonic() < deadline:  # the writer has taken it
+        time.sleep(0.001)
+    for data in (b'a', b'b', b'c'):  # meanwhile the queue keeps its last two
+        connection.write_data(data)
+    with connection._lock:
         assert connection._queue == [b'b', b'c']
-    wait_written(transport, 0)
+    transport.fail = OSError('broken pipe')
+    gate.set()
     deadline = time.monotonic() + 5
     while connection._error is None and time.monotonic() < deadline:
         time.sleep(0.001)

@@ -119,6 +119,43 @@ NOTES = [
     'outputs fall behind the input.',
 ]
 
+# How some of the code's numbers were found; the code's comments give only the reasons.
+HISTORY = [
+    '',
+    '## History',
+    '',
+    'How some of the code\'s numbers were found, when they were chosen (the comments in '
+    'the code give only the reasons).',
+    '',
+    '- The odometry node\'s pacing credit (`project1.backlog.CREDIT`, 20 ms): with 5 ms (the '
+    'sleep granularity alone), input close to `~max_rate` (a bag at 20x, ~980 msg/s) '
+    'queued up and the 20x latency p99 was 120 ms; with 0.1 s it fell to 0.95 ms, but '
+    'bursts of 100 messages went out at once and overflowed `rosbag record`\'s queues of '
+    '100 at 20x; with 20 ms nothing was lost at 20x and 50x and the 20x p99 was 10-28 ms.',
+    '- `/tf`: `tf2_ros.TransformBroadcaster`\'s queue of 100 dropped transforms in bursts, '
+    'so the node publishes its own prepared TFMessage with a queue of 100 000 like its '
+    'other outputs.',
+    '- `rosbag play --queue`: with the player\'s default queue of 100, 0.2-4 % of the '
+    'messages were lost before the node at 50x and above (the player\'s queue overflows '
+    'while the node\'s socket thread waits for the interpreter); with `--queue 100000` the '
+    'node received every message up to 400x.',
+    '- Calibration fit time, bag1 + bag2: 2.4 s, then 1.3 s once the wheel speeds were '
+    'prepared once per series (`project1.evaluation.WheelSteps`), then about 1 s (Calibration '
+    'time above) once each whole course was integrated once per residual evaluation instead '
+    'of once per overlapping window (8 times over); the estimates did not change in 6 digits.',
+    '- Calibration over windows, not whole bags: fitted over whole bags the parameters '
+    'absorbed what the model cannot follow. r came out 0.0688 m from bag1 alone and '
+    '0.0677 m from bag2 alone (over windows: 0.06724 and 0.06741 m), l+w 0.356 m from the '
+    'whole of bag2, the clock offset 0.3 s on bag2 alone, the yaw offset 0.03 rad off; on '
+    'the simulated bags with unseen yaw of `tests/unit/test_calibration_batch.py` (seeds 0 '
+    'and 2) r and l+w were 0.5-0.8 % off.',
+    '- Test margins when the bounds were set: `tests/unit/test_simulator.py` (WheelOdometry '
+    'with the true parameters against the simulated truth; seed 7, 30 s, all three methods) '
+    'at most 2.4 mm and 3.8 mrad (0.7 mrad of it the start heading) against bounds of 4.3 mm '
+    '(Euler 5.6 mm) and 4.8 mrad; `tests/ros/test_simulated_bag.py` (freestyle, seed 11, '
+    '24 s, Euler, 1.9 m of path) 2.1 mm and 2.0 mrad against 5.1 mm and 7.7 mrad.',
+]
+
 
 def section(title, command, lines):
     return ['', '## %s' % title, '', '`%s`' % command, '', '```'] + lines + ['```']
@@ -164,7 +201,7 @@ def main(argv=None):
         'and can be off by tens of percent from a quiet machine; the load averages before '
         'and after are given.',
         '',
-    ] + machine + sections + NOTES
+    ] + machine + sections + NOTES + HISTORY
     with open(args.output, 'w') as stream:
         stream.write('\n'.join(document) + '\n')
     print('\nwrote %s' % args.output)

@@ -2,10 +2,14 @@
 <package format="2">
   <name>project1</name>
   <version>1.0.0</version>
-  <description>Odometry of a four-wheeled mecanum robot from wheel encoders: forward and
-    inverse kinematics, Euler / Runge-Kutta / exact integration, nav_msgs/Odometry and TF,
-    a set_pose service, dynamic reconfigure of the integration method, a course-format
-    bag simulator.</description>
+  <description>Odometry of a four-wheeled mecanum robot from its wheel encoders
+    (sensor_msgs/JointState): forward and inverse kinematics, Euler / Runge-Kutta / exact
+    integration, nav_msgs/Odometry, TF, body twist and wheel speeds, a set_pose service,
+    dynamic reconfigure of the integration method, an optional static world-to-odom
+    transform at the first ground-truth pose. Offline, without a master: the same odometry
+    over a bag (odometry_from_bag), its evaluation against OptiTrack ground truth
+    (evaluate), and a simulator of course-format bags with known true parameters
+    (simulate_bag).</description>
   <maintainer email="dev@example.com">project1 developers</maintainer>
   <license>BSD</license>
 

@@ -2,9 +2,14 @@
 <package format="2">
   <name>project1_calibration</name>
   <version>1.0.0</version>
-  <description>Calibration of the mecanum robot's wheel radius, wheel base and encoder
-    resolution against OptiTrack ground truth: the original running estimators as a node,
-    and a batch least-squares calibrator over whole bags.</description>
+  <description>Calibration of the mecanum robot's wheel radius r, wheel base l+w and
+    encoder resolution N against OptiTrack ground truth. The batch calibrator (calibrate)
+    takes N from the encoder ticks against the rad/min velocity field, fits the marker
+    extrinsics over 2 s windows of the bags and r and l+w by robust least squares over
+    overlapping 16 s windows, and writes a params file the odometry loads; evaluate
+    compares the odometry with the ground truth for a params file. The live
+    calibration_node keeps the original's running estimates of N, r and l+w,
+    corrected.</description>
   <maintainer email="dev@example.com">project1 developers</maintainer>
   <license>BSD</license>
 

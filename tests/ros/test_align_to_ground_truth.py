@@ -17,7 +17,7 @@ import rostest  # noqa: E402
 from geometry_msgs.msg import PoseStamped  # noqa: E402
 from tf2_msgs.msg import TFMessage  # noqa: E402
 
-from testsupport import spec_reference as spec  # noqa: E402
+from testsupport import reference_equations as equations  # noqa: E402
 from testsupport.odometry_case import OdometryNodeCase  # noqa: E402
 from testsupport.ros_harness import Inbox, wait_until, yaw_of  # noqa: E402
 
@@ -46,7 +46,7 @@ class AlignToGroundTruthTest(OdometryNodeCase):
                    'the node subscribing to robot/pose')
 
     def test_the_odometry_pose_at_the_first_ground_truth_stamp_goes_on_it(self):
-        expected, _, _ = self.drive(40)  # every output checked against SPEC section 2
+        expected, _, _ = self.drive(40)  # every output checked against the equations
         # wheel time between readings 25 and 26: the pose after reading 25 is the node's then
         reading = expected[25]
         odom_pose = reading['pose']
@@ -73,7 +73,7 @@ class AlignToGroundTruthTest(OdometryNodeCase):
         measured = in_parent(base, (MARKER_X, MARKER_Y, YAW_OFFSET))
         self.assertAlmostEqual(measured[0], marker[0], delta=TOLERANCE)
         self.assertAlmostEqual(measured[1], marker[1], delta=TOLERANCE)
-        self.assertAlmostEqual(spec.wrap(measured[2] - marker[2]), 0.0, delta=TOLERANCE)
+        self.assertAlmostEqual(equations.wrap(measured[2] - marker[2]), 0.0, delta=TOLERANCE)
 
 
 if __name__ == '__main__':

@@ -7,6 +7,7 @@ Run by tests/ros/calibration_node.test.
 
 import os
 import re
+import subprocess
 import sys
 import time
 
@@ -15,6 +16,7 @@ sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), '..'
 import genpy  # noqa: E402
 import rospy  # noqa: E402
 import rostest  # noqa: E402
+import yaml  # noqa: E402
 from geometry_msgs.msg import PoseStamped  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
@@ -22,7 +24,8 @@ from std_srvs.srv import Trigger  # noqa: E402
 from project1.kinematics import WHEELS, RobotGeometry  # noqa: E402
 from project1.params_file import load_params_file  # noqa: E402
 from project1.simulator import SimulationConfig, simulate  # noqa: E402
-from testsupport.ros_harness import TIMEOUT, LaunchingTestCase, wait_until  # noqa: E402
+from testsupport.ros_harness import TIMEOUT, LaunchingTestCase, Roslaunch, \
+    wait_until  # noqa: E402
 
 TRUE = RobotGeometry(wheel_radius=0.0674, wheel_position_x=0.195, wheel_position_y=0.165,
                      encoder_cpr=37.5)
@@ -123,6 +126,44 @@ class CalibrationNodeTest(LaunchingTestCase):
         self.assertIn('calibration saved to %s at shutdown' % self.output,
                       self.launched.output())
         self.assertRegex(self.launched.output(), r'calibration after \d+ pairs: N = ')
+
+    def test_unwritable_output_stops_the_node_at_start(self):
+        """Not only at shutdown, when the estimates would be lost."""
+        missing = os.path.join(self.directory, 'nonexistent_dir', 'x.yaml')
+        # Its own name, so that the node under test keeps running.
+        result = subprocess.run(['rosrun', 'project1_calibration', 'calibration_node',
+                                 '__name:=unwritable_calibration_node', '_output:=' + missing],
+                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                                universal_newlines=True, timeout=TIMEOUT)
+        self.assertEqual(result.returncode, 2, result.stdout)
+        fatal = [line for line in result.stdout.splitlines() if 'FATAL' in line]
+        self.assertEqual(len(fatal), 1, result.stdout)
+        self.assertIn("~output must be a file in an existing directory, got '%s'" % missing,
+                      fatal[0])
+        self.assertNotIn('Traceback', result.stdout)
+        self.assertNotIn('calibration ready', result.stdout)
+
+    def ready_line(self, namespace, arguments, log_name):
+        """The node's 'calibration ready' log line when launched under ``namespace``."""
+        launch = Roslaunch(['project1_calibration', 'project1_calibration.launch'] + arguments,
+                           os.path.join(self.directory, log_name), namespace=namespace)
+        try:
+            wait_until(lambda: 'calibration ready' in launch.output(),
+                       'calibration_node in %s to start' % namespace)
+        finally:
+            launch.stop()
+        return [line for line in launch.output().splitlines() if 'calibration ready' in line][0]
+
+    def test_a_plain_launch_after_a_params_file_launch_starts_from_the_nominal_values(self):
+        """The parameters a params_file loaded do not stay on the master for the next launch."""
+        params_file = os.path.join(self.directory, 'start_values.yaml')
+        with open(params_file, 'w') as stream:
+            yaml.safe_dump({'wheel_radius': 0.0812, 'encoder_cpr': 39.5}, stream)
+        output = 'output:=' + os.path.join(self.directory, 'stale.yaml')
+        first = self.ready_line('/stale', ['params_file:=' + params_file, output], 'first.log')
+        self.assertIn('nominal r=0.0812 l=0.2000 w=0.1690 N=39.50 T=5.00', first)
+        again = self.ready_line('/stale', [output], 'again.log')
+        self.assertIn('nominal r=0.0700 l=0.2000 w=0.1690 N=42.00 T=5.00', again)
 
 
 if __name__ == '__main__':

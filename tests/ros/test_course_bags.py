@@ -5,8 +5,9 @@ tests/ros/course_bags.test starts four nodes from project1.launch, one per (bag,
 each bag's pair listening to one wheel_states topic. Every /wheel_states message of a bag
 is published (read with the rosbag API, in bursts, waiting for the outputs to catch up), and
 the test asserts: exactly one odom per wheel message, stamped like it; each pose and body
-twist equal to SPEC section 2 computed independently (tests/testsupport/spec_reference.py)
-to 1e-9 m / rad, message by message; the final poses equal SPEC's table to 1e-9.
+twist equal to the equations computed independently (tests/testsupport/reference_equations.py)
+to 1e-9 m / rad, message by message; the final poses equal the original node's to 1e-9
+(docs/robot_and_data.md, Final poses on the course bags).
 The bags are found in ../shared/bags or $PROJECT1_BAGS_DIR; absent, the test skips (under
 CI=true it fails).
 """
@@ -24,22 +25,22 @@ import rostest  # noqa: E402
 from nav_msgs.msg import Odometry  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 
-from testsupport import spec_reference as spec  # noqa: E402
+from testsupport import reference_equations as equations  # noqa: E402
 from testsupport.ros_harness import Inbox, course_bag_or_skip, wait_until, \
     yaw_of  # noqa: E402
 
 TOLERANCE = 1e-9
 BURST = 250  # messages published before waiting for the nodes to catch up
 
-# SPEC section 2: final poses, nominal parameters, from (0, 0, 0).
-SPEC_FINAL_POSES = {
-    ('bag1', spec.EULER): (-0.002273724, 0.086357377, 0.011351735),
-    ('bag1', spec.RK): (-0.002332132, 0.086394690, 0.011351735),
-    ('bag2', spec.EULER): (0.639877189, 1.672805951, -0.131963919),
-    ('bag2', spec.RK): (0.639789122, 1.672837061, -0.131963919),
+# The original node's final poses, nominal parameters, from (0, 0, 0).
+ORIGINAL_FINAL_POSES = {
+    ('bag1', equations.EULER): (-0.002273724, 0.086357377, 0.011351735),
+    ('bag1', equations.RK): (-0.002332132, 0.086394690, 0.011351735),
+    ('bag2', equations.EULER): (0.639877189, 1.672805951, -0.131963919),
+    ('bag2', equations.RK): (0.639789122, 1.672837061, -0.131963919),
 }
-SPEC_WHEEL_MESSAGES = {'bag1': 2871, 'bag2': 5054}
-METHOD_NAMES = {spec.EULER: 'euler', spec.RK: 'rk'}
+WHEEL_MESSAGES = {'bag1': 2871, 'bag2': 5054}  # /wheel_states messages in each bag
+METHOD_NAMES = {equations.EULER: 'euler', equations.RK: 'rk'}
 
 
 def wheel_messages(path):
@@ -59,7 +60,7 @@ def wheel_messages(path):
 
 def in_wheel_order(msg, values):
     index = {name: i for i, name in enumerate(msg.name)}
-    return tuple(values[index[joint]] for joint in spec.WHEEL_JOINTS)
+    return tuple(values[index[joint]] for joint in equations.WHEEL_JOINTS)
 
 
 class CourseBagsTest(unittest.TestCase):
@@ -67,9 +68,9 @@ class CourseBagsTest(unittest.TestCase):
     @classmethod
     def setUpClass(cls):
         cls.odom = {(bag, method): Inbox('/%s_%s/odom' % (bag, METHOD_NAMES[method]), Odometry)
-                    for bag, method in SPEC_FINAL_POSES}
+                    for bag, method in ORIGINAL_FINAL_POSES}
         cls.publishers = {bag: rospy.Publisher('/%s/wheel_states' % bag, JointState,
-                                               queue_size=10000) for bag in SPEC_WHEEL_MESSAGES}
+                                               queue_size=10000) for bag in WHEEL_MESSAGES}
         for bag, publisher in cls.publishers.items():
             wait_until(lambda: publisher.get_num_connections() >= 2,
                        'the Euler and RK nodes of %s subscribing' % bag)
@@ -90,7 +91,7 @@ class CourseBagsTest(unittest.TestCase):
 
     def check_bag(self, bag):
         messages = wheel_messages(course_bag_or_skip(self, bag))
-        self.assertEqual(len(messages), SPEC_WHEEL_MESSAGES[bag])
+        self.assertEqual(len(messages), WHEEL_MESSAGES[bag])
         seconds = self.feed(bag, messages)
         print('%s: %d wheel messages through two nodes in %.1f s'
               % (bag, len(messages), seconds))
@@ -100,31 +101,32 @@ class CourseBagsTest(unittest.TestCase):
             self.assertEqual(len(outputs), len(messages),
                              '%s %s: one odom per wheel message' % (bag, METHOD_NAMES[method]))
             self.assertEqual([odom.header.stamp for odom in outputs], stamps)
-            reference = spec.ReferenceOdometry(spec.NOMINAL, method)
+            reference = equations.ReferenceOdometry(equations.NOMINAL, method)
             worst = 0.0
             for i, (msg, odom) in enumerate(zip(messages, outputs)):
                 (x, y, theta), (vx, vy, omega) = reference.update(
                     msg.header.stamp.to_sec(), in_wheel_order(msg, msg.position), None)
                 p, twist = odom.pose.pose, odom.twist.twist
                 errors = (abs(p.position.x - x), abs(p.position.y - y),
-                          abs(spec.wrap(yaw_of(p.orientation) - theta)),
+                          abs(equations.wrap(yaw_of(p.orientation) - theta)),
                           abs(twist.linear.x - vx), abs(twist.linear.y - vy),
                           abs(twist.angular.z - omega))
                 worst = max(worst, max(errors))
                 self.assertLess(max(errors), TOLERANCE,
-                                '%s %s message %d: node pose %r twist %r, SPEC pose %r twist %r'
+                                '%s %s message %d: node pose %r twist %r, equations: pose %r '
+                                'twist %r'
                                 % (bag, METHOD_NAMES[method], i,
                                    (p.position.x, p.position.y, yaw_of(p.orientation)),
                                    (twist.linear.x, twist.linear.y, twist.angular.z),
                                    (x, y, theta), (vx, vy, omega)))
             final = outputs[-1].pose.pose
             got = (final.position.x, final.position.y, yaw_of(final.orientation))
-            for value, want in zip(got, SPEC_FINAL_POSES[bag, method]):
+            for value, want in zip(got, ORIGINAL_FINAL_POSES[bag, method]):
                 self.assertAlmostEqual(value, want, delta=TOLERANCE,
-                                       msg='%s %s final pose %r, SPEC table %r' % (
+                                       msg='%s %s final pose %r, the original node\'s %r' % (
                                            bag, METHOD_NAMES[method], got,
-                                           SPEC_FINAL_POSES[bag, method]))
-            print('%s %s: largest difference from SPEC section 2 over %d messages: %.1e; '
+                                           ORIGINAL_FINAL_POSES[bag, method]))
+            print('%s %s: largest difference from the equations over %d messages: %.1e; '
                   'final pose (%.9f, %.9f, %.9f)'
                   % (bag, METHOD_NAMES[method], len(messages), worst, *got))
 

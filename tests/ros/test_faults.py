@@ -1,14 +1,15 @@
 #!/usr/bin/env python3
-"""Issue 4: bad input to the real node (project1.launch, defaults), by a live publisher.
+"""Bad input to the real node (project1.launch, defaults), by a live publisher: the rules
+of the README's "Bad input" section.
 
 For each case the test drives a clean run of readings from a pose, then the same readings
 from the same pose again with the bad messages slipped in between, and checks, message by
-message, that the valid readings came out bit for bit as in the clean run and as SPEC
-section 2 computes them (tests/testsupport/spec_reference.py); that the bad messages gave no
+message, that the valid readings came out bit for bit as in the clean run and as the
+equations compute them (tests/testsupport/reference_equations.py); that the bad messages gave no
 output; that the node's log (/rosout) has a warning naming the problem, and few for a
 flood. At the end: no NaN or Inf in any output, quaternions normalised, covariances
 realistic, never two transforms with the same stamp, and /diagnostics counting every
-problem. Run by tests/ros/faults.test; case 12 (the master) is test_faults_master.py.
+problem. Run by tests/ros/faults.test; the master's life cycle is test_faults_master.py.
 """
 
 import collections
@@ -22,6 +23,7 @@ import time
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), '..'))
 
 import dynamic_reconfigure.client  # noqa: E402
+import rosgraph  # noqa: E402
 import rospy  # noqa: E402
 import rostest  # noqa: E402
 from diagnostic_msgs.msg import DiagnosticStatus  # noqa: E402
@@ -30,7 +32,7 @@ from dynamic_reconfigure.srv import Reconfigure  # noqa: E402
 from geometry_msgs.msg import TwistStamped  # noqa: E402
 from rosgraph_msgs.msg import Log  # noqa: E402
 
-from testsupport import spec_reference as spec  # noqa: E402
+from testsupport import reference_equations as equations  # noqa: E402
 from testsupport.fault_case import CMD_VEL_REJECTED, GAP, LENGTH_MISMATCH, MISSING_WHEEL, \
     NO_POSITION, NON_FINITE, NOT_A_JOINT_STATE, OLD_STAMP, REPEATED_STAMP, SET_POSE_REFUSED, \
     START_POSE, TIME_JUMP_RESET, WHEEL_SPEED_LIMIT, ZERO_STAMP, FaultCase, finite, \
@@ -63,7 +65,7 @@ class FaultsTest(FaultCase):
                     'skipped: ' + NON_FINITE, 're-anchored: ' + GAP, 'cmd_vel rejected'):
             self.assertIn(key, values)
 
-    # --- the cases of the issue, in its order -------------------------------------------
+    # --- the fault cases, numbered so that unittest (sorting by name) runs them in order --
 
     def test_case01_wheels_by_name_in_any_order_with_extra_joints(self):
         mark = self.log_mark()
@@ -85,7 +87,7 @@ class FaultsTest(FaultCase):
 
     def test_case02_missing_wheel_or_lengths_that_differ(self):
         mark = self.log_mark()
-        wheels = spec.WHEEL_JOINTS
+        wheels = equations.WHEEL_JOINTS
 
         def faults():
             stamp, ticks = self.between(), self.next_ticks()
@@ -105,13 +107,14 @@ class FaultsTest(FaultCase):
         self.assert_warned(mark, LENGTH_MISMATCH)
 
     def test_case02_another_message_type_on_wheel_states(self):
-        mark = self.log_mark()
+        """A publisher of another type is refused by rospy at the handshake (the
+        subscription is typed): nothing of it reaches the odometry, which carries on."""
+        topic_types = dict(rosgraph.Master('/test_faults').getTopicTypes())
+        self.assertEqual(topic_types.get('/wheel_states'), 'sensor_msgs/JointState')
         self.check_outputs(3)
         subprocess.run(['rostopic', 'pub', '-1', '/wheel_states', 'std_msgs/String',
                         'data: not wheels'], check=True, timeout=TIMEOUT,
-                       stdout=subprocess.DEVNULL)
-        self.assert_warned(mark, 'not a sensor_msgs/JointState')
-        self.caused[NOT_A_JOINT_STATE] += 1
+                       stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         self.check_outputs(3)
 
     def test_case03_empty_position_with_ticks_source_said_once(self):
@@ -119,7 +122,7 @@ class FaultsTest(FaultCase):
         started = time.monotonic()
 
         self.clean_then_faulty(6, (3,), lambda: self.flood(40, lambda stamp: joint_state(
-            stamp, spec.WHEEL_JOINTS, [], (120.0, 130.0, 140.0, 150.0))))
+            stamp, equations.WHEEL_JOINTS, [], (120.0, 130.0, 140.0, 150.0))))
         self.caused[NO_POSITION] += 40
         self.assert_warned(mark, NO_POSITION, flood_started=started)
 
@@ -129,7 +132,7 @@ class FaultsTest(FaultCase):
 
         def faults():
             return self.one_wheel_non_finite(10.0) + self.flood(
-                50, lambda stamp: joint_state(stamp, spec.WHEEL_JOINTS, [math.nan] * 4))
+                50, lambda stamp: joint_state(stamp, equations.WHEEL_JOINTS, [math.nan] * 4))
         bad = self.clean_then_faulty(7, (1, 4), faults)
         self.caused[NON_FINITE] += len(bad)
         self.assert_warned(mark, NON_FINITE, flood_started=started)
@@ -141,10 +144,10 @@ class FaultsTest(FaultCase):
             last = self.feeder.stamp
             ticks = self.next_ticks()
             return [self.publish(m) for m in (
-                joint_state(last, spec.WHEEL_JOINTS, self.feeder.ticks),   # a duplicate
-                joint_state(last, spec.WHEEL_JOINTS, ticks),               # dt = 0, moved
-                joint_state(last - rospy.Duration(0, 10 ** 7), spec.WHEEL_JOINTS, ticks),
-                joint_state(last - rospy.Duration(0, 9 * 10 ** 8), spec.WHEEL_JOINTS, ticks),
+                joint_state(last, equations.WHEEL_JOINTS, self.feeder.ticks),   # a duplicate
+                joint_state(last, equations.WHEEL_JOINTS, ticks),               # dt = 0, moved
+                joint_state(last - rospy.Duration(0, 10 ** 7), equations.WHEEL_JOINTS, ticks),
+                joint_state(last - rospy.Duration(0, 9 * 10 ** 8), equations.WHEEL_JOINTS, ticks),
             )]
         self.clean_then_faulty(6, (2, 4), faults)
         self.caused[REPEATED_STAMP] += 4
@@ -191,7 +194,7 @@ class FaultsTest(FaultCase):
         mark = self.log_mark()
 
         self.clean_then_faulty(5, (2,), lambda: [self.publish(joint_state(
-            rospy.Time(0), spec.WHEEL_JOINTS, self.next_ticks()))])
+            rospy.Time(0), equations.WHEEL_JOINTS, self.next_ticks()))])
         self.caused[ZERO_STAMP] += 1
         self.assert_warned(mark, ZERO_STAMP)
 
@@ -231,7 +234,7 @@ class FaultsTest(FaultCase):
 
     def test_case10_set_pose_hammered_while_readings_stream(self):
         """set_pose from another thread, as fast as the service goes, while readings stream:
-        every odom pose is either a pose that was set or one step of SPEC's integration
+        every odom pose is either a pose that was set or one step of the equations' integration
         from the odom pose before it; never a mix."""
         self.set_pose_and_wait(*START_POSE)
         count = len(self.odom)
@@ -245,7 +248,7 @@ class FaultsTest(FaultCase):
             while streaming.is_set():
                 k += 1
                 pose = (1.0 + k, -2.0 * k, 0.01 * k)
-                requested.add((pose[0], pose[1], round(spec.wrap(pose[2]), 9)))
+                requested.add((pose[0], pose[1], round(equations.wrap(pose[2]), 9)))
                 response = self.set_pose(*pose).response
                 if response != SET_POSE_TEXT:
                     errors.append(response)
@@ -287,17 +290,17 @@ class FaultsTest(FaultCase):
             if e is not None:
                 for got, want in zip(twist_of(odom), e['twist']):
                     self.assertAlmostEqual(got, want, delta=TOLERANCE)
-                want = spec.step(self.METHOD, previous_pose, e['twist'],
+                want = equations.step(self.METHOD, previous_pose, e['twist'],
                                  (odom.header.stamp - last_reading).to_sec())
                 for got, value in zip(pose, want):
-                    self.assertLess(abs(spec.wrap(got - value)), TOLERANCE,
+                    self.assertLess(abs(equations.wrap(got - value)), TOLERANCE,
                                     'odom at %s is not one step from the pose before it'
                                     % odom.header.stamp)
                 last_reading = odom.header.stamp
                 readings += 1
             else:
                 self.assertEqual(twist_of(odom), (0.0, 0.0, 0.0))
-                self.assertIn((pose[0], pose[1], round(spec.wrap(pose[2]), 9)), requested,
+                self.assertIn((pose[0], pose[1], round(equations.wrap(pose[2]), 9)), requested,
                               'a set_pose output that is not a pose that was set')
                 resets += 1
             previous_pose = pose
@@ -316,11 +319,11 @@ class FaultsTest(FaultCase):
             subprocess.run(['rosrun', 'dynamic_reconfigure', 'dynparam', 'set', NODE,
                             'odometry_integration_type', '7'], check=True, timeout=TIMEOUT)
             self.assertEqual(method_in_use(), 2)
-            self.reference.method = spec.EXACT
+            self.reference.method = equations.EXACT
             self.check_outputs(8)
             self.assertEqual(client.update_configuration(
                 {'odometry_integration_type': -4})['odometry_integration_type'], 0)
-            self.reference.method = spec.EULER
+            self.reference.method = equations.EULER
             self.check_outputs(8)
             # Not a name or number of the enum: dynparam refuses it (saying so; its exit
             # status is 0 regardless), nothing changes.
@@ -341,7 +344,7 @@ class FaultsTest(FaultCase):
             self.assertIn(rospy.get_param(NODE + '/odometry_integration_type'), (0, 1, 2))
         finally:
             client.update_configuration({'odometry_integration_type': 0})
-            self.reference.method = spec.EULER
+            self.reference.method = equations.EULER
 
     # --- conformance over everything the node published --------------------------------
 
@@ -355,7 +358,7 @@ class FaultsTest(FaultCase):
             pose = pose_of(odom)
             speed = math.hypot(*twist_of(odom)[:2])
             self.assertLessEqual(math.dist(pose[:2], previous[:2]), speed * e['dt'] + 1e-12)
-            want = spec.step(self.METHOD, previous, twist_of(odom), e['dt'])
+            want = equations.step(self.METHOD, previous, twist_of(odom), e['dt'])
             self.assertLess(math.dist(pose[:2], want[:2]), TOLERANCE)
             previous = pose
 
@@ -385,7 +388,7 @@ class FaultsTest(FaultCase):
             for i in (2, 3, 4):
                 self.assertTrue(1e3 <= diagonal[i] <= 1e9, diagonal)
         # TF: one odom -> base_link per message, finite, normalised, and never a stamp
-        # twice in a row of time; time goes back only where the test made it (case 06).
+        # twice in a row of time; time goes back only where the test made it (test_case06).
         backwards = 0
         seen = set()
         last = None
@@ -426,7 +429,7 @@ class FaultsTest(FaultCase):
                                                                         'cmd_vel'))))
         # A fault now: WARN naming it; then clean readings only: OK again.
         mark = len(self.diagnostics)
-        self.publish(joint_state(rospy.Time(0), spec.WHEEL_JOINTS, self.next_ticks()))
+        self.publish(joint_state(rospy.Time(0), equations.WHEEL_JOINTS, self.next_ticks()))
         warn = self.wait_for_status(mark, lambda s: s.level == DiagnosticStatus.WARN)
         self.assertIn('skipped, re-anchored or dropped', warn.message)
         mark = len(self.diagnostics)

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Issue 4, case 12: the odometry node and the ROS master's life cycle.
+"""Bad input (README), the master: the odometry node and the ROS master's life cycle.
 
 The rule tested: the node may start before the master (rospy waits for it and says so);
 when the master restarts under the running node, the node notices within its
@@ -33,7 +33,7 @@ sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), '..'
 import genpy  # noqa: E402
 import rostest  # noqa: E402
 
-from testsupport import spec_reference as spec  # noqa: E402
+from testsupport import reference_equations as equations  # noqa: E402
 from testsupport.odometry_case import consistent_tick_deltas  # noqa: E402
 
 NODE = '/fw_omnidirectional_robot_node'
@@ -103,7 +103,7 @@ class MasterLifeCycleTest(unittest.TestCase):
             stamp += rng.randint(9, 21) * 1953125  # 17.6-41 ms on a 1/512 s grid
             ticks = tuple(t + d for t, d in zip(ticks, consistent_tick_deltas(rng)))
             cls.readings.append((stamp, ticks))
-        reference = spec.ReferenceOdometry()
+        reference = equations.ReferenceOdometry()
         cls.expected = [reference.update(genpy.Time(nsecs=stamp).to_sec(), ticks, None)
                         for stamp, ticks in cls.readings]
 
@@ -177,7 +177,7 @@ class MasterLifeCycleTest(unittest.TestCase):
             _, x, y, theta, vx, vy, omega = output
             self.assertAlmostEqual(x, pose[0], delta=TOLERANCE)
             self.assertAlmostEqual(y, pose[1], delta=TOLERANCE)
-            self.assertLess(abs(spec.wrap(theta - pose[2])), TOLERANCE)
+            self.assertLess(abs(equations.wrap(theta - pose[2])), TOLERANCE)
             for got, want in zip((vx, vy, omega), twist):
                 self.assertAlmostEqual(got, want, delta=TOLERANCE)
         return outputs

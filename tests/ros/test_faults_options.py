@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Issue 4 with the node's fault parameters away from their defaults (tests/ros/
+"""Bad input (README) with the node's fault parameters away from their defaults (tests/ros/
 faults_options.test), by a live publisher:
 
 - ``limits``: ~reset_on_time_jump false, ~max_dt 0.5 s, ~max_wheel_speed 50 rad/s: a
@@ -21,7 +21,7 @@ sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), '..'
 import rospy  # noqa: E402
 import rostest  # noqa: E402
 
-from testsupport import spec_reference as spec  # noqa: E402
+from testsupport import reference_equations as equations  # noqa: E402
 from testsupport.fault_case import GAP, NO_VELOCITY, NON_FINITE, START_POSE, TIME_JUMP, \
     WHEEL_SPEED_LIMIT, FaultCase, joint_state, pose_of  # noqa: E402
 
@@ -72,7 +72,7 @@ class FaultRpmSourceTest(FaultCase):
         started = time.monotonic()
 
         self.clean_then_faulty(6, (2,), lambda: self.flood(40, lambda stamp: joint_state(
-            stamp, spec.WHEEL_JOINTS, self.next_ticks())))
+            stamp, equations.WHEEL_JOINTS, self.next_ticks())))
         self.assert_warned(mark, NO_VELOCITY, flood_started=started)
 
     def test_case04_non_finite_velocity_or_ticks(self):

@@ -1,8 +1,9 @@
 #!/usr/bin/env python3
 """`roslaunch project1 project1.launch` with the initial pose arguments and a params_file
 (a YAML written here with non-nominal robot parameters): the first odom is the initial pose,
-and the odometry and wheels_rpm follow SPEC section 2 with the file's parameters. A params
-file with a bad value stops the launch with a message naming the parameter.
+and the odometry and wheels_rpm follow the README's equations with the file's parameters;
+a later launch without them on the same master is back to the defaults. A params file with
+a bad value stops the launch with a message naming the parameter.
 Run by tests/ros/launch_arguments.test (which starts only this test node)."""
 
 import os
@@ -15,12 +16,12 @@ import rostest  # noqa: E402
 import yaml  # noqa: E402
 from nav_msgs.msg import Odometry  # noqa: E402
 
-from testsupport import spec_reference as spec  # noqa: E402
+from testsupport import reference_equations as equations  # noqa: E402
 from testsupport.odometry_case import NODE_NAME, OdometryNodeCase  # noqa: E402
 from testsupport.ros_harness import Inbox, LaunchingTestCase, Roslaunch, WheelFeeder, \
     yaw_of  # noqa: E402
 
-CALIBRATED = spec.Robot(r=0.0712, l=0.214, w=0.158, N=38.4, T=4.5)
+CALIBRATED = equations.Robot(r=0.0712, l=0.214, w=0.158, N=38.4, T=4.5)
 INITIAL_POSE = (1.5, -0.75, 2.5)
 
 
@@ -61,7 +62,7 @@ class LaunchArgumentsTest(LaunchingTestCase, OdometryNodeCase):
             self.assert_odometry(e, odom)
             self.assert_twist_and_rpm(e, cmd_vel, rpm)
         self.assert_distinguishable(state, expected, 'the file parameters from the nominal',
-                                    robot=spec.NOMINAL)
+                                    robot=equations.NOMINAL)
 
     def test_initial_pose_in_a_namespace(self):
         """Launched under a namespace (ROS_NAMESPACE), the initial pose arguments still hold:
@@ -85,6 +86,64 @@ class LaunchArgumentsTest(LaunchingTestCase, OdometryNodeCase):
         for value, want in zip(got, pose):
             self.assertAlmostEqual(value, want, delta=1e-12, msg='first pose %r' % (got,))
 
+    def launch_and_drive(self, namespace, arguments, log_name, steps):
+        """project1.launch with ``arguments`` under ``namespace`` (so that the node under
+        test above keeps running): an anchoring reading and ``steps`` ((tick deltas, dt)
+        each) in, then stopped. Returns [(sent (stamp, ticks, rpm), odom received)]."""
+        launch = Roslaunch(['project1', 'project1.launch'] + arguments,
+                           os.path.join(self.directory, log_name), namespace=namespace)
+        odom = Inbox(namespace + '/odom', Odometry)
+        feeder = WheelFeeder(namespace + '/wheel_states')
+        try:
+            feeder.wait_connected()
+            odom.wait_connected(namespace + '/' + NODE_NAME)
+            sent = [feeder.send((0, 0, 0, 0), 10 / 512.0)] + [
+                feeder.send(deltas, dt) for deltas, dt in steps]
+            received = odom.wait_for_count(len(sent))
+        finally:
+            launch.stop()
+            odom.subscriber.unregister()
+            feeder.publisher.unregister()
+        return list(zip(sent, received))
+
+    def assert_follows(self, outputs, robot, initial_pose):
+        reference = equations.ReferenceOdometry(robot, equations.EULER, initial_pose)
+        for (stamp, ticks, rpm), odom in outputs:
+            pose, twist = reference.update(stamp, ticks, rpm)
+            p, v = odom.pose.pose, odom.twist.twist
+            got = (p.position.x, p.position.y, yaw_of(p.orientation),
+                   v.linear.x, v.linear.y, v.angular.z)
+            for value, want in zip(got, pose + twist):
+                self.assertAlmostEqual(value, want, delta=1e-9,
+                                       msg='odom %r, expected %r' % (got, pose + twist))
+        return reference.pose
+
+    def test_a_plain_launch_after_a_params_file_launch_gets_the_defaults(self):
+        """On one master, the robot parameters of one launch's params_file and its initial
+        pose do not carry over into a later launch without them."""
+        namespace = '/relaunched'
+        params_file = write_params_file(self.directory, 'relaunched.yaml', {
+            'wheel_radius': CALIBRATED.r, 'wheel_position_x': CALIBRATED.l,
+            'wheel_position_y': CALIBRATED.w, 'encoder_cpr': CALIBRATED.N,
+            'gear_ratio': CALIBRATED.T})
+        steps = [((12, 3, -2, 17), 13 / 512.0), ((5, 9, 9, 5), 11 / 512.0),
+                 ((-3, 8, 1, 4), 15 / 512.0)]
+        first = self.launch_and_drive(namespace, ['params_file:=' + params_file,
+                                                  'initial_x:=1.5', 'initial_theta:=2.5'],
+                                      'first_roslaunch.log', steps)
+        self.assert_follows(first, CALIBRATED, (1.5, 0.0, 2.5))
+        # what the first launch set is still on the master when the second one starts
+        self.assertEqual(rospy.get_param(namespace + '/' + NODE_NAME + '/wheel_radius'),
+                         CALIBRATED.r)
+        again = self.launch_and_drive(namespace, [], 'again_roslaunch.log', steps)
+        self.assert_follows(again, equations.NOMINAL, (0.0, 0.0, 0.0))
+        self.assertEqual(rospy.get_param(namespace + '/initial_x'), 0.0)
+        # the two robots' twists differ by far more than the tolerance
+        deltas, dt = steps[0]
+        vx = [equations.twist_from_wheels(robot, equations.wheel_speeds_from_ticks(
+            robot, (0,) * 4, deltas, dt))[0] for robot in (CALIBRATED, equations.NOMINAL)]
+        self.assertGreater(abs(vx[0] - vx[1]), 0.01)
+
     def test_bad_params_file_stops_the_launch_with_a_clear_message(self):
         params_file = write_params_file(self.directory, 'bad.yaml', {'wheel_radius': -0.07})
         # Its own namespace, so that the node under test above keeps running.
@@ -97,7 +156,7 @@ class LaunchArgumentsTest(LaunchingTestCase, OdometryNodeCase):
             bad.stop()
         fatal = [line for line in output.splitlines() if 'FATAL' in line]
         self.assertEqual(len(fatal), 1, output)
-        self.assertIn('wheel_radius must be finite and positive', fatal[0])
+        self.assertRegex(fatal[0], r'wheel_radius must be .*positive.*, got -0\.07')
         self.assertNotIn('Traceback', output)
 
 

@@ -1,9 +1,9 @@
 #!/usr/bin/env python3
-"""Issue 4, load: a simulated course-format bag (project1.simulator, freestyle, 90 s) played
+"""Under load: a simulated course-format bag (project1.simulator, freestyle, 90 s) played
 with ``rosbag play -r 20`` (~1000 wheel messages a second) through the real node
 (project1.launch). Every input gives exactly one odom, cmd_vel, TF and wheels_rpm, none
-lost, in the input's order, and each odom equals SPEC section 2 computed from the bag
-(tests/testsupport/spec_reference.py); /diagnostics reports the input rate it saw and an
+lost, in the input's order, and each odom equals the equations computed from the bag
+(tests/testsupport/reference_equations.py); /diagnostics reports the input rate it saw and an
 empty backlog at the end. The 100x / 200x figures are bench/live_throughput.py's.
 Run by tests/ros/load.test.
 """
@@ -30,7 +30,7 @@ from tf2_msgs.msg import TFMessage  # noqa: E402
 from project1.bag_io import write_course_bag  # noqa: E402
 from project1.msg import WheelSpeed  # noqa: E402
 from project1.simulator import SimulationConfig, simulate  # noqa: E402
-from testsupport import spec_reference as spec  # noqa: E402
+from testsupport import reference_equations as equations  # noqa: E402
 from testsupport.fault_case import finite, pose_of, twist_of  # noqa: E402
 from testsupport.ros_harness import NODE, Inbox, transforms_stamp, wait_until  # noqa: E402
 
@@ -83,18 +83,18 @@ class LoadTest(unittest.TestCase):
         self.assertEqual([(t.child_frame_id, t.header.stamp) for m in self.tf.messages
                           for t in m.transforms], [('base_link', s) for s in stamps])
 
-    def test_every_odom_as_spec_computes_it(self):
-        reference = spec.ReferenceOdometry()
+    def test_every_odom_as_the_equations_compute_it(self):
+        reference = equations.ReferenceOdometry()
         travelled, previous = 0.0, (0.0, 0.0)
         index = {name: i for i, name in enumerate(self.inputs[0].name)}
-        order = [index[joint] for joint in spec.WHEEL_JOINTS]
+        order = [index[joint] for joint in equations.WHEEL_JOINTS]
         for msg, odom, cmd_vel in zip(self.inputs, self.odom.messages, self.cmd_vel.messages):
             ticks = tuple(msg.position[i] for i in order)
             pose, twist = reference.update(msg.header.stamp.to_sec(), ticks, None)
             x, y, theta = pose_of(odom)
             self.assertAlmostEqual(x, pose[0], delta=TOLERANCE)
             self.assertAlmostEqual(y, pose[1], delta=TOLERANCE)
-            self.assertLess(abs(spec.wrap(theta - pose[2])), TOLERANCE)
+            self.assertLess(abs(equations.wrap(theta - pose[2])), TOLERANCE)
             for got, want in zip(twist_of(odom), twist):
                 self.assertAlmostEqual(got, want, delta=TOLERANCE)
             self.assertTrue(finite(cmd_vel.twist.linear.x, cmd_vel.twist.linear.y,

@@ -3,8 +3,8 @@
 frames, stamps, covariances, TF, cmd_vel -> wheels_rpm, set_pose, dynamic reconfigure
 (dynparam and the client), and JointStates with permuted and extra joints.
 
-Every expectation comes from tests/testsupport/spec_reference.py (SPEC section 2 written
-independently of the node's core). Run by tests/ros/node_interface.test.
+Every expectation comes from tests/testsupport/reference_equations.py (the odometry
+equations written independently of the node's core). Run by tests/ros/node_interface.test.
 """
 
 import math
@@ -15,17 +15,18 @@ import sys
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), '..'))
 
 import dynamic_reconfigure.client  # noqa: E402
+import rosgraph  # noqa: E402
 import rospy  # noqa: E402
 import rostest  # noqa: E402
 import tf2_ros  # noqa: E402
 from geometry_msgs.msg import TwistStamped  # noqa: E402
 from tf2_msgs.msg import TFMessage  # noqa: E402
 
-from testsupport import spec_reference as spec  # noqa: E402
+from testsupport import reference_equations as equations  # noqa: E402
 from testsupport.odometry_case import SET_POSE_TEXT, TOLERANCE, OdometryNodeCase, \
     angle_difference, consistent_tick_deltas  # noqa: E402
-from testsupport.ros_harness import NODE, TIMEOUT, Inbox, WheelFeeder, transforms_stamp, \
-    wait_until, yaw_of  # noqa: E402
+from testsupport.ros_harness import NODE, TIMEOUT, Inbox, WheelFeeder, \
+    publisher_has_subscriber, transforms_stamp, wait_until, yaw_of  # noqa: E402
 
 
 class NodeInterfaceTest(OdometryNodeCase):
@@ -38,7 +39,7 @@ class NodeInterfaceTest(OdometryNodeCase):
         cls.cmd_vel_pub = rospy.Publisher('cmd_vel', TwistStamped, queue_size=100)
         cls.tf_messages.wait_connected()
         cls.connect()
-        wait_until(lambda: cls.cmd_vel_pub.get_num_connections() >= 2,
+        wait_until(lambda: cls.cmd_vel_pub.get_num_connections() >= 1,
                    'the node subscribing to cmd_vel')
 
     # --- the tests ----------------------------------------------------------------------------
@@ -54,11 +55,13 @@ class NodeInterfaceTest(OdometryNodeCase):
         for e, (odom, cmd_vel, rpm) in zip(expected, outputs):
             self.assert_odometry(e, odom)
             self.assert_twist_and_rpm(e, cmd_vel, rpm)
-            # Physical labels (SPEC section 2): for rigid-body wheel steps, rpm_rr equals the
-            # rear_right joint's velocity in the input (motor rad/min), rpm_rl rear_left's.
+            # Physical labels (docs/robot_and_data.md, Wheel labels): for rigid-body wheel
+            # steps, rpm_rr equals the rear_right joint's velocity in the input (motor
+            # rad/min), rpm_rl rear_left's.
             for label, value, joint in (('rl', rpm.rpm_rl, 2), ('rr', rpm.rpm_rr, 3)):
-                self.assertAlmostEqual(value, e['rpm'][joint], delta=1e-9 * abs(value) + 1e-9,
-                                       msg='rpm_%s against %s' % (label, spec.WHEEL_JOINTS[joint]))
+                self.assertAlmostEqual(
+                    value, e['rpm'][joint], delta=1e-9 * abs(value) + 1e-9,
+                    msg='rpm_%s against %s' % (label, equations.WHEEL_JOINTS[joint]))
 
     def test_tf_at_the_input_stamps(self):
         expected, _, _ = self.drive(15)
@@ -90,9 +93,24 @@ class NodeInterfaceTest(OdometryNodeCase):
             stamps.append(msg.header.stamp)
         received = self.rpm.wait_for_stamps(stamps)
         self.assertEqual([m.header.stamp for m in received], stamps)
-        self.cmd_vel.wait_for_stamps(stamps)  # our own, looped back: not to confuse later steps
+        # this test's own cmd_vel reach its cmd_vel inbox too: let them, not to confuse later steps
+        self.cmd_vel.wait_for_stamps(stamps)
         for command, rpm in zip(commands, received):
             self.assert_wheel_speeds(command, rpm)
+
+    def test_subscriptions_are_typed_and_the_node_does_not_connect_to_itself(self):
+        """rostopic info and rqt_graph show the subscriptions' types; the node's own
+        cmd_vel is not carried back to it (its wheels_rpm go out with it)."""
+        master = rosgraph.Master('/test_node_interface')
+        _, subscriptions, _ = master.getSystemState()
+        subscribers = dict(subscriptions)
+        for topic in ('/wheel_states', '/cmd_vel'):
+            self.assertIn(NODE, subscribers.get(topic, []), topic)
+        types = dict(master.getTopicTypes())
+        self.assertEqual(types['/wheel_states'], 'sensor_msgs/JointState')
+        self.assertEqual(types['/cmd_vel'], 'geometry_msgs/TwistStamped')
+        self.assertFalse(publisher_has_subscriber(NODE, '/cmd_vel', NODE),
+                         'the node connected its cmd_vel subscription to itself')
 
     def test_set_pose(self):
         self.drive(5)
@@ -150,14 +168,14 @@ class NodeInterfaceTest(OdometryNodeCase):
             subprocess.run(['rosrun', 'dynamic_reconfigure', 'dynparam', 'set', NODE,
                             'odometry_integration_type', '1'], check=True, timeout=TIMEOUT)
             self.assertEqual(client.get_configuration(TIMEOUT)['odometry_integration_type'], 1)
-            self.check_method(spec.RK)
+            self.check_method(equations.RK)
             client.update_configuration({'odometry_integration_type': 2})
-            self.check_method(spec.EXACT)
+            self.check_method(equations.EXACT)
             client.update_configuration({'odometry_integration_type': 0})
-            self.check_method(spec.EULER)
+            self.check_method(equations.EULER)
         finally:
             client.update_configuration({'odometry_integration_type': 0})
-            self.reference.method = spec.EULER
+            self.reference.method = equations.EULER
 
     def check_method(self, method):
         """The node's steps equal ``method``'s, and measurably not the other two's."""
@@ -166,7 +184,7 @@ class NodeInterfaceTest(OdometryNodeCase):
         expected, outputs, _ = self.drive(6)
         for e, (odom, _, _) in zip(expected, outputs):
             self.assert_odometry(e, odom)
-        for other in {spec.EULER, spec.RK, spec.EXACT} - {method}:
+        for other in {equations.EULER, equations.RK, equations.EXACT} - {method}:
             self.assert_distinguishable(state, expected, 'method %d from %d' % (method, other),
                                         method=other)
 

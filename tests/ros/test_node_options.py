@@ -12,7 +12,7 @@ import rospy  # noqa: E402
 import rostest  # noqa: E402
 from tf2_msgs.msg import TFMessage  # noqa: E402
 
-from testsupport import spec_reference as spec  # noqa: E402
+from testsupport import reference_equations as equations  # noqa: E402
 from testsupport.odometry_case import OdometryNodeCase  # noqa: E402
 from testsupport.ros_harness import NODE, Inbox, publishers_of, transforms_stamp  # noqa: E402
 
@@ -30,8 +30,8 @@ class NodeOptionsTest(OdometryNodeCase):
         # (a step of their own), so the outputs show which one the node used.
         script = []
         for deltas, dt in self.random_script(30):
-            u = spec.wheel_speeds_from_ticks(self.ROBOT, (0,) * 4, deltas, dt)
-            script.append((tuple(reversed(deltas)), dt, spec.motor_rpm(self.ROBOT, u)))
+            u = equations.wheel_speeds_from_ticks(self.ROBOT, (0,) * 4, deltas, dt)
+            script.append((tuple(reversed(deltas)), dt, equations.motor_rpm(self.ROBOT, u)))
         state = self.state()
         expected, outputs, _ = self.drive(script=script)
         for e, (odom, cmd_vel, rpm) in zip(expected, outputs):

@@ -26,8 +26,8 @@ from sensor_msgs.msg import JointState  # noqa: E402
 
 from project1.integration import IntegrationMethod  # noqa: E402
 from project1.offline import odometry_for, odometry_from_bag  # noqa: E402
-from testsupport.ros_harness import BUS_POLL, Inbox, course_bag_or_skip, \
-    publisher_has_subscriber, wait_until  # noqa: E402
+from testsupport.ros_harness import Inbox, course_bag_or_skip, \
+    wait_until  # noqa: E402
 
 BURST = 250  # wheel messages published before waiting for the node to catch up
 NODE = 'fw_omnidirectional_robot_node'
@@ -72,13 +72,9 @@ class OfflineMatchesLiveTest(unittest.TestCase):
                        'the node of %s subscribing' % bag)
         for inbox in cls.inboxes.values():
             inbox.wait_connected()
-        # Both nodes publish /tf, and each must be connected; wheels_rpm answers the node's
-        # own cmd_vel: without that connection the first wheels_rpm would be lost.
+        # Both nodes publish /tf, and each must be connected.
         for namespace, _ in CASES.values():
-            node, cmd_vel = '/%s/%s' % (namespace, NODE), '/%s/cmd_vel' % namespace
-            cls.tf.wait_connected(node)
-            wait_until(lambda: publisher_has_subscriber(node, cmd_vel, node),
-                       '%s subscribed to its own cmd_vel' % node, period=BUS_POLL)
+            cls.tf.wait_connected('/%s/%s' % (namespace, NODE))
 
     def live_tf(self, namespace):
         caller = '/%s/%s' % (namespace, NODE)

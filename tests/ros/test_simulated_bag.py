@@ -20,11 +20,11 @@ import yaml  # noqa: E402
 from geometry_msgs.msg import PoseStamped  # noqa: E402
 from nav_msgs.msg import Odometry  # noqa: E402
 
-from testsupport import spec_reference as spec  # noqa: E402
+from testsupport import reference_equations as equations  # noqa: E402
 from testsupport.ros_harness import TIMEOUT, Inbox, LaunchingTestCase, yaw_of  # noqa: E402
 
 # True parameters off the nominal ones by about what the course's calibration finds.
-TRUE_ROBOT = spec.Robot(r=0.0724, N=40.0)
+TRUE_ROBOT = equations.Robot(r=0.0724, N=40.0)
 SIMULATION = ['--trajectory', 'freestyle', '--seed', '11', '--duration', '24',
               '--wheel-radius', repr(TRUE_ROBOT.r), '--encoder-cpr', repr(TRUE_ROBOT.N)]
 PLAY_RATE = 4  # 24 s of bag in 6 s
@@ -40,7 +40,7 @@ def read_bag(path):
             if topic == '/wheel_states':
                 index = {name: i for i, name in enumerate(msg.name)}
                 wheels.append(msg.header.stamp)
-                ticks.append(tuple(msg.position[index[joint]] for joint in spec.WHEEL_JOINTS))
+                ticks.append(tuple(msg.position[index[joint]] for joint in equations.WHEEL_JOINTS))
             else:
                 p = msg.pose.position
                 truth.append((msg.header.stamp.to_sec(), p.x, p.y, yaw_of(msg.pose.orientation)))
@@ -103,9 +103,9 @@ class SimulatedBagTest(LaunchingTestCase):
         allowed 1.5 mm. The ground truth's noise (the simulator's 1 mm per axis and 5 mrad
         per sample) is averaged over windows of 42 samples: 6 standard deviations of such a
         mean (times sqrt 2 for the 2-D position) are 1.3 mm and 4.6 mrad. Bounds: 5.1 mm and
-        7.7 mrad. Measured (freestyle, seed 11, 24 s, Euler, 1.9 m of path): 2.1 mm and
-        2.0 mrad. The nominal parameters on the same wheel data miss by 34 mm, so the bound
-        also tells the true parameters from the nominal ones (asserted: over 5 bounds)."""
+        7.7 mrad (their margin: docs/benchmarks.md, History). The nominal parameters on the
+        same wheel data miss by 34 mm, so the bound also tells the true parameters from the
+        nominal ones (asserted: over 5 bounds)."""
         messages = self.odom.messages
         stamps = np.array([m.header.stamp.to_sec() for m in messages])
         x = np.array([m.pose.pose.position.x for m in messages])
@@ -127,7 +127,7 @@ class SimulatedBagTest(LaunchingTestCase):
         self.assertLess(position.max(), position_bound)
         self.assertLess(heading.max(), heading_bound)
 
-        nominal = spec.ReferenceOdometry(spec.NOMINAL, spec.EULER)
+        nominal = equations.ReferenceOdometry(equations.NOMINAL, equations.EULER)
         poses = np.array([nominal.update(stamp.to_sec(), ticks, None)[0]
                           for stamp, ticks in zip(self.wheel_stamps, self.ticks)])
         nominal_position, _ = tracking_errors(stamps, *poses.T, self.truth)

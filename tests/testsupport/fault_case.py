@@ -1,6 +1,7 @@
-"""A unittest base class for the fault-injection rostest nodes (issue 4): bad messages
-slipped in among valid readings, the outputs compared with a clean run and SPEC section 2,
-and the node's warnings read from /rosout.
+"""A unittest base class for the fault-injection rostest nodes (README, Bad input): bad
+messages slipped in among valid readings, the outputs compared with a clean run and the
+reference equations (tests/testsupport/reference_equations.py), and the node's warnings
+read from /rosout.
 
 The node's words for each problem are written out here (from project1.odometry's Skip and
 Event and the node's warnings), not imported: the tests check that the log says them.
@@ -15,7 +16,7 @@ from rosgraph_msgs.msg import Log
 from sensor_msgs.msg import JointState
 from tf2_msgs.msg import TFMessage
 
-from . import spec_reference as spec
+from . import reference_equations as equations
 from .odometry_case import OdometryNodeCase, consistent_tick_deltas
 from .ros_harness import NODE, Inbox, WheelFeeder, transforms_stamp, wait_until
 
@@ -107,9 +108,9 @@ class FaultCase(OdometryNodeCase):
             for value in (math.nan, math.inf, -math.inf):
                 position, velocity = list(ticks), [speed] * 4
                 position[wheel] = value
-                messages.append(joint_state(stamp, spec.WHEEL_JOINTS, position, [speed] * 4))
+                messages.append(joint_state(stamp, equations.WHEEL_JOINTS, position, [speed] * 4))
                 velocity[wheel] = value
-                messages.append(joint_state(stamp, spec.WHEEL_JOINTS, ticks, velocity))
+                messages.append(joint_state(stamp, equations.WHEEL_JOINTS, ticks, velocity))
         return [self.publish(m) for m in messages]
 
     def flood(self, count, build):
@@ -123,8 +124,8 @@ class FaultCase(OdometryNodeCase):
         """Drives ``steps`` random readings from START_POSE, then the same ones from
         START_POSE again with the messages ``faults()`` publishes before each reading whose
         index is in ``before``. Asserts the faulty run's outputs equal the clean run's bit
-        for bit and SPEC's, and that the bad messages gave no output. Returns the bad
-        messages."""
+        for bit and the reference equations', and that the bad messages gave no output.
+        Returns the bad messages."""
         self.set_pose_and_wait(*START_POSE)
         script = self.random_script(steps)
         _, clean, _ = self.drive(script=script)
@@ -176,7 +177,8 @@ class FaultCase(OdometryNodeCase):
         """A bag played twice, as ``rosbag play -l`` does: after a first jump back of 2 s,
         ``steps`` readings, then the very same readings again, stamps and ticks included.
         At each jump the node re-anchors; ``reset`` says whether it also goes back to the
-        initial pose. Checks every output against SPEC; returns each pass's odom messages."""
+        initial pose. Checks every output against the reference equations; returns each
+        pass's odom messages."""
         script = self.random_script(steps)
         span = sum(dt for _, dt in script)
         self.assertGreater(span, 1.2, 'a jump back over ~time_jump_threshold (1 s)')
@@ -187,7 +189,7 @@ class FaultCase(OdometryNodeCase):
                 else consistent_tick_deltas(self.rng)
             count = len(self.odom)
             if reset:
-                type(self).reference = spec.ReferenceOdometry(self.ROBOT, self.METHOD,
+                type(self).reference = equations.ReferenceOdometry(self.ROBOT, self.METHOD,
                                                               self.INITIAL_POSE, self.SOURCE)
                 expected = [self.drive_once(deltas, back)]
             else:

@@ -1,5 +1,5 @@
 """A unittest base class for rostest nodes that drive a running odometry node and check
-every output against SPEC section 2 (tests/testsupport/spec_reference.py).
+every output against the odometry equations (tests/testsupport/reference_equations.py).
 
 A subclass says where the node is (NAMESPACE) and what it should compute (ROBOT, METHOD,
 SOURCE, INITIAL_POSE); ``connect`` (called by setUpClass) waits for the node and sends the
@@ -18,8 +18,8 @@ from nav_msgs.msg import Odometry
 from project1.msg import WheelSpeed
 from project1.srv import SetPose
 
-from . import spec_reference as spec
-from .ros_harness import BUS_POLL, TIMEOUT, Inbox, WheelFeeder, publisher_has_subscriber, \
+from . import reference_equations as equations
+from .ros_harness import TIMEOUT, Inbox, WheelFeeder, \
     wait_until, yaw_of
 
 TOLERANCE = 1e-9
@@ -45,7 +45,7 @@ def diagonal(values):
 
 
 def angle_difference(a, b):
-    return abs(spec.wrap(a - b))
+    return abs(equations.wrap(a - b))
 
 
 QUIET = 0.2  # s without new outputs before set_pose_and_wait calls the service
@@ -53,8 +53,8 @@ QUIET = 0.2  # s without new outputs before set_pose_and_wait calls the service
 
 class OdometryNodeCase(unittest.TestCase):
     NAMESPACE = '/'
-    ROBOT = spec.NOMINAL
-    METHOD = spec.EULER
+    ROBOT = equations.NOMINAL
+    METHOD = equations.EULER
     SOURCE = 'ticks'
     INITIAL_POSE = (0.0, 0.0, 0.0)
     SEED = 2022
@@ -79,10 +79,7 @@ class OdometryNodeCase(unittest.TestCase):
         node = cls.name(NODE_NAME)
         for inbox in (cls.odom, cls.cmd_vel, cls.rpm):
             inbox.wait_connected(node)
-        # wheels_rpm answers the node's own cmd_vel: that connection must be up too.
-        wait_until(lambda: publisher_has_subscriber(node, cls.name('cmd_vel'), node),
-                   '%s subscribed to its own cmd_vel' % node, period=BUS_POLL)
-        cls.reference = spec.ReferenceOdometry(cls.ROBOT, cls.METHOD, cls.INITIAL_POSE,
+        cls.reference = equations.ReferenceOdometry(cls.ROBOT, cls.METHOD, cls.INITIAL_POSE,
                                                cls.SOURCE)
         cls.pose_covariance, cls.twist_covariance = (
             diagonal(rospy.get_param(node + '/' + name)) if rospy.has_param(node + '/' + name)
@@ -93,12 +90,12 @@ class OdometryNodeCase(unittest.TestCase):
         cls.odom.wait_for_count(1)
 
     @classmethod
-    def drive_once(cls, deltas, dt, rpm=None, order=spec.WHEEL_JOINTS, extra_joints=()):
+    def drive_once(cls, deltas, dt, rpm=None, order=equations.WHEEL_JOINTS, extra_joints=()):
         """Sends one reading (``rpm`` by default the motor speeds the tick steps mean);
-        returns what SPEC section 2 expects for it."""
+        returns what the reference equations expect for it."""
         if rpm is None:
-            u = spec.wheel_speeds_from_ticks(cls.ROBOT, (0,) * 4, deltas, dt)
-            rpm = spec.motor_rpm(cls.ROBOT, u)
+            u = equations.wheel_speeds_from_ticks(cls.ROBOT, (0,) * 4, deltas, dt)
+            rpm = equations.motor_rpm(cls.ROBOT, u)
         stamp, ticks, rpm = cls.feeder.send(deltas, dt, rpm, order, extra_joints)
         pose, twist = cls.reference.update(stamp, ticks, rpm)
         return {'stamp': cls.feeder.stamp, 'pose': pose, 'twist': twist, 'ticks': ticks,
@@ -109,7 +106,7 @@ class OdometryNodeCase(unittest.TestCase):
         return [(consistent_tick_deltas(self.rng), self.rng.randint(9, 21) / 512.0)
                 for _ in range(steps)]
 
-    def drive(self, steps=0, script=None, order=spec.WHEEL_JOINTS, extra_joints=()):
+    def drive(self, steps=0, script=None, order=equations.WHEEL_JOINTS, extra_joints=()):
         """Sends ``steps`` random readings (or ``script``: (deltas, dt[, rpm]) each) and checks
         that each gave exactly one odom, cmd_vel and wheels_rpm, stamped like the input.
         Returns (expected, [(odom, cmd_vel, wheels_rpm)], script)."""
@@ -139,7 +136,7 @@ class OdometryNodeCase(unittest.TestCase):
         """The final pose that other parameters, method or source would give for the readings
         of ``expected`` from ``state``: a test checks it differs, i.e. that it can tell."""
         pose, last_stamp, last_ticks = state
-        other = spec.ReferenceOdometry(robot or self.ROBOT, self.METHOD if method is None
+        other = equations.ReferenceOdometry(robot or self.ROBOT, self.METHOD if method is None
                                        else method, pose, source)
         other.last_stamp, other.last_ticks = last_stamp, last_ticks
         for e in expected:
@@ -156,8 +153,8 @@ class OdometryNodeCase(unittest.TestCase):
         wheels_rpm at once: waits for one more message on each and returns them.
 
         First waits until the outputs of earlier readings have all arrived (no new message
-        for QUIET s): wheels_rpm comes a hop later (through the node's own cmd_vel), and a
-        late one would be taken for set_pose's."""
+        for QUIET s): each topic has its own connection, and a late message of an earlier
+        reading would be taken for set_pose's."""
         inboxes = (self.odom, self.cmd_vel, self.rpm)
         settled = {'counts': None, 'since': 0.0}
 
@@ -206,7 +203,7 @@ class OdometryNodeCase(unittest.TestCase):
 
     def assert_wheel_speeds(self, twist, rpm):
         """wheels_rpm = inverse kinematics of ``twist`` * 60 * T, physical labels."""
-        wanted = spec.motor_rpm(self.ROBOT, spec.wheels_from_twist(self.ROBOT, *twist))
+        wanted = equations.motor_rpm(self.ROBOT, equations.wheels_from_twist(self.ROBOT, *twist))
         got = (rpm.rpm_fl, rpm.rpm_fr, rpm.rpm_rl, rpm.rpm_rr)
         for label, value, want in zip(('fl', 'fr', 'rl', 'rr'), got, wanted):
             self.assertAlmostEqual(value, want, delta=1e-9 * max(1.0, abs(want)),

@@ -21,7 +21,7 @@ import rospy
 from sensor_msgs.msg import JointState
 
 from .course_bags import CourseBagMissing, course_bag_path
-from .spec_reference import WHEEL_JOINTS
+from .reference_equations import WHEEL_JOINTS
 
 TIMEOUT = 60.0
 NODE = '/fw_omnidirectional_robot_node'

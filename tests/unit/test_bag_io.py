@@ -1,4 +1,8 @@
-"""project1.bag_io: course bags to numpy series and back; project1.progress."""
+"""project1.bag_io: course bags to numpy series and back; project1.progress.
+
+The series are checked against the recording they were simulated from, and on the course
+bags against a plain reading through rosbag's own API (rosbag decodes the messages itself).
+"""
 
 import io
 import math
@@ -10,7 +14,8 @@ import rosbag
 from geometry_msgs.msg import PoseStamped
 from sensor_msgs.msg import JointState
 
-from project1.bag_io import (NO_POSITION, NON_FINITE_POSE, CourseBagError, read_course_bag,
+from conftest import course_bag
+from project1.bag_io import (NON_FINITE_POSE, CourseBagError, read_course_bag,
                              write_course_bag)
 from project1.frames import GroundTruthExtrinsics
 from project1.kinematics import WHEELS
@@ -98,7 +103,8 @@ def test_wheels_by_name_and_malformed_messages_skipped(tmp_path):
         bag.pose(yaw=-2.5)
     data = read_course_bag(path)
     assert data.skipped == {Skip.MISSING_WHEEL.value: 1, Skip.LENGTH_MISMATCH.value: 2,
-                            NO_POSITION: 1, Skip.NON_FINITE.value: 2, Skip.ZERO_STAMP.value: 1,
+                            Skip.NO_POSITION.value: 1, Skip.NON_FINITE.value: 2,
+                            Skip.ZERO_STAMP.value: 1,
                             NON_FINITE_POSE: 1}
     wheels = data.wheels
     np.testing.assert_array_equal(wheels.position, [[1, 2, 3, 4]] * 3)
@@ -160,13 +166,89 @@ def test_unwritable_bag(recording, tmp_path):
 
 
 def test_progress_is_reported(recording, tmp_path):
+    write_course_bag(tmp_path / 'one_chunk.bag', recording)
     path = tmp_path / 'sim.bag'
-    write_course_bag(path, recording)
+    with rosbag.Bag(str(tmp_path / 'one_chunk.bag')) as source, \
+            rosbag.Bag(str(path), 'w', chunk_threshold=20000) as bag:  # several chunks
+        for topic, msg, t in source.read_messages():
+            bag.write(topic, msg, t)
     calls = []
     read_course_bag(path, progress=lambda done, total: calls.append((done, total)))
-    total = len(recording.wheel_stamps) + len(recording.gt_stamps)
+    total = calls[-1][1]  # bytes of the chunks read: nearly the whole file
+    assert 0.9 * path.stat().st_size < total < path.stat().st_size
     assert calls[0] == (0, total) and calls[-1] == (total, total)
-    assert len(calls) >= 3 and all(a[0] <= b[0] for a, b in zip(calls, calls[1:]))
+    assert len(calls) >= 5 and all(a[0] <= b[0] for a, b in zip(calls, calls[1:]))
+
+
+def same_course_data(a, b):
+    assert (a.path, a.skipped) == (b.path, b.skipped)
+    for name in ('stamps', 'position', 'velocity'):
+        np.testing.assert_array_equal(getattr(a.wheels, name), getattr(b.wheels, name))
+    assert (a.ground_truth is None) == (b.ground_truth is None)
+    if a.ground_truth is not None:
+        for name in ('stamps', 'x', 'y', 'z', 'yaw'):
+            np.testing.assert_array_equal(getattr(a.ground_truth, name),
+                                          getattr(b.ground_truth, name))
+        assert a.ground_truth.frame_id == b.ground_truth.frame_id
+
+
+def test_the_streaming_reader_and_rosbags_give_the_same_data(recording, tmp_path):
+    path = tmp_path / 'sim.bag'
+    write_course_bag(path, recording)
+    same_course_data(read_course_bag(path), read_course_bag(path, rosbag_api=True))
+    compressed = tmp_path / 'bz2.bag'  # the streaming reader leaves these to rosbag
+    with rosbag.Bag(str(path)) as source, \
+            rosbag.Bag(str(compressed), 'w', compression='bz2') as bag:
+        for topic, msg, t in source.read_messages():
+            bag.write(topic, msg, t)
+    data = read_course_bag(compressed)
+    data.path = str(path)
+    same_course_data(data, read_course_bag(path))
+
+
+@pytest.mark.parametrize('name', ['bag1', 'bag2'])
+def test_course_bags_read_as_rosbag_decodes_them(name):
+    path = course_bag(name)
+    data = read_course_bag(path)
+    same_course_data(data, read_course_bag(path, rosbag_api=True))
+    # independently: rosbag's decoded messages, the joints by name, the yaw of the quaternion
+    wheels, poses = [], []
+    with rosbag.Bag(str(path)) as bag:
+        for topic, msg, _ in bag.read_messages(topics=['/wheel_states', '/robot/pose']):
+            stamp = msg.header.stamp.secs + 1e-9 * msg.header.stamp.nsecs
+            if topic == '/wheel_states':
+                order = [msg.name.index(joint) for joint in WHEELS]
+                wheels.append([stamp] + [msg.position[i] for i in order] +
+                              [msg.velocity[i] for i in order])
+            else:
+                q = msg.pose.orientation
+                poses.append((stamp, msg.pose.position.x, msg.pose.position.y,
+                              math.atan2(2 * (q.w * q.z + q.x * q.y),
+                                         1 - 2 * (q.y * q.y + q.z * q.z))))
+    wheels, poses = np.array(wheels), np.array(poses)
+    assert data.skipped == {}
+    np.testing.assert_array_equal(data.wheels.stamps, wheels[:, 0])
+    np.testing.assert_array_equal(data.wheels.position, wheels[:, 1:5])
+    np.testing.assert_array_equal(data.wheels.velocity, wheels[:, 5:9])
+    np.testing.assert_array_equal(data.ground_truth.stamps, poses[:, 0])
+    np.testing.assert_array_equal(np.stack([data.ground_truth.x, data.ground_truth.y], 1),
+                                  poses[:, 1:3])
+    np.testing.assert_allclose(data.ground_truth.yaw, poses[:, 3], rtol=0, atol=1e-12)
+
+
+def test_another_definition_of_the_message_type_is_named(tmp_path):
+    path = tmp_path / 'other.bag'
+    with MessageWriter(path) as bag:
+        bag.wheels()
+    with rosbag.Bag(str(path)) as source:
+        (topic, raw, t), = source.read_messages(raw=True)
+    other = tmp_path / 'other_definition.bag'
+    with rosbag.Bag(str(other), 'w') as bag:
+        bag.write(topic, (raw[0], raw[1], '0123456789abcdef0123456789abcdef', raw[3], raw[4]),
+                  t, raw=True)
+    with pytest.raises(CourseBagError, match='/wheel_states was recorded with another '
+                       'definition of sensor_msgs/JointState'):
+        read_course_bag(other)
 
 
 class FakeTerminal(io.StringIO):

@@ -1,6 +1,6 @@
-"""The batch calibrator on simulated recordings with known true parameters (issue 3, section
-3: r, l+w and N within 0.3 %, the marker offset within 5 mm, the yaw offset within 0.005 rad,
-the time offset within 5 ms), and on input that leaves parameters unidentifiable."""
+"""The batch calibrator on simulated recordings with known true parameters (it must find r,
+l+w and N within 0.3 %, the marker offset within 5 mm, the yaw offset within 0.005 rad, the
+time offset within 5 ms), and on input that leaves parameters unidentifiable."""
 
 import math
 import re
@@ -77,7 +77,8 @@ def test_course_like_pair_is_recovered(seed, noise):
 @pytest.mark.parametrize('seed', [0, 2])
 def test_yaw_the_wheels_miss_does_not_bend_the_estimates(seed):
     """A robot that turns as it moves, unseen by its wheels (2.5 times what the course bags
-    show): fitted over whole bags, r and l+w came out 0.5-0.8 % off for these seeds."""
+    show), which a fit over whole bags bends r and l+w to follow (docs/benchmarks.md,
+    History)."""
     unseen = (0.01, -0.04)
     result = calibrate([simulated_course('line', seed, unseen_yaw=unseen),
                         simulated_course('rotate', seed, duration=100.0, unseen_yaw=unseen)])

@@ -1,5 +1,5 @@
-"""The calibrate and evaluate commands on bags (simulated ones written with the rosbag API,
-and the course bags): output file, report, bad input (SPEC/issue 3 section 4)."""
+"""The calibrate command, and project1's evaluate on its output, on bags (simulated ones
+written with the rosbag API, and the course bags): output file, report, bad input."""
 
 import os
 import subprocess
@@ -11,6 +11,7 @@ import rosbag
 import yaml
 
 from conftest import course_bag
+from project1 import evaluate_bag
 from project1.bag_io import read_course_bag, write_course_bag
 from project1.integration import IntegrationMethod
 from project1.kinematics import RobotGeometry
@@ -18,8 +19,9 @@ from project1.params_file import load_params_file
 from project1.simulator import SimulationConfig, simulate
 from project1_calibration.batch import CALIBRATED, NOMINAL, calibrate, comparison, \
     prepare_course
-from project1_calibration.cli import calibrate_main, evaluate_main
+from project1_calibration.cli import calibrate_main
 from test_calibration_batch import TRUE_EXTRINSICS, TRUE_GEOMETRY
+from test_evaluate_cli import table
 
 
 def run(main, argv, capsys):
@@ -97,11 +99,35 @@ def test_calibrate_writes_a_params_file_and_the_report(sim_bags, tmp_path, capsy
     assert params[node + 'ground_truth/yaw_offset'] == pytest.approx(extrinsics.yaw_offset,
                                                                      rel=1e-12)
 
-    status, out, err, _ = run(evaluate_main, [sim_bags[1], '--params', output], capsys)
+    # the user's names of l + w, nowhere the fit's internal one
+    assert 'half_size_sum' not in out and 'half_size_sum' not in output.read_text()
+    assert '# estimated: ' in output.read_text() and \
+        'l+w (wheel_position_x, wheel_position_y)' in output.read_text()
+
+    status, out, err, _ = run(evaluate_bag.main, [sim_bags[1], '--params', output,
+                                                   '--method', 'rk', '--no-plots',
+                                                   '-d', tmp_path], capsys)
     assert status == 0, err
-    rows = {tuple(line.split()[1:3]): float(line.split()[3]) for line in out.splitlines()
-            if line.startswith('rotate.bag')}
-    assert rows[('params.yaml', 'RK')] < 0.005 < rows[('nominal', 'RK')]
+    rmse = table(out)['ATE position RMSE (m)']
+    assert rmse['params.yaml, RK'] < 0.005 < rmse['nominal, RK']
+
+
+def test_hold_takes_the_users_name_of_l_plus_w(sim_bags, tmp_path, capsys):
+    output = tmp_path / 'held.yaml'
+    status, out, err, _ = run(calibrate_main, [sim_bags[1], '--output', output, '--hold',
+                                               'l+w'], capsys)
+    assert status == 0, err
+    nominal = RobotGeometry()
+    geometry, _ = load_params_file(output)
+    assert (geometry.wheel_position_x, geometry.wheel_position_y) == \
+        (nominal.wheel_position_x, nominal.wheel_position_y)
+    assert '  l+w (wheel_position_x, wheel_position_y): held: held on request (--hold)' in out
+    assert '# held: gear_ratio, l+w (wheel_position_x, wheel_position_y)' in \
+        output.read_text()
+    assert 'half_size_sum' not in out + output.read_text()
+    status, _, err, _ = run(calibrate_main, [sim_bags[1], '--output', output, '--hold',
+                                             'half_size_sum'], capsys)
+    assert status == 2 and "invalid choice: 'half_size_sum'" in err and "'l+w'" in err
 
 
 def test_bag_without_ground_truth_gives_n_only(sim_bags, tmp_path, capsys):
@@ -115,8 +141,9 @@ def test_bag_without_ground_truth_gives_n_only(sim_bags, tmp_path, capsys):
     geometry, _ = load_params_file(output)
     assert geometry.encoder_cpr == pytest.approx(TRUE_GEOMETRY.encoder_cpr, rel=0.003)
     assert geometry.wheel_radius == RobotGeometry().wheel_radius
-    status, out, err, _ = run(evaluate_main, [bag, '--params', output], capsys)
-    assert status == 2 and 'no usable ground truth' in err and 'Traceback' not in err
+    status, out, err, _ = run(evaluate_bag.main, [bag, '--params', output, '-d', tmp_path],
+                              capsys)
+    assert status == 2 and 'no /robot/pose topic' in err and 'Traceback' not in err
 
 
 def test_malformed_and_unordered_wheel_messages_are_named(sim_bags, tmp_path, capsys):
@@ -190,7 +217,7 @@ def test_course_bags_calibrate_quickly_and_cut_the_error(tmp_path, capsys):
     status, out, err, _ = run(calibrate_main, bags + ['--output', tmp_path / 'p.yaml'], capsys)
     seconds = time.monotonic() - began
     assert status == 0, err
-    print('two course bags calibrated in %.2f s' % seconds)  # the issue asks for < 10 s
+    print('two course bags calibrated in %.2f s' % seconds)  # shown, not asserted: no test times
     courses = [prepare_course(read_course_bag(bag), bag.name) for bag in bags]
     result = calibrate(courses)
     # what is left is the yaw the wheels miss (bag1: 0.093 m, bag2: 0.235 m)
@@ -199,8 +226,8 @@ def test_course_bags_calibrate_quickly_and_cut_the_error(tmp_path, capsys):
         for method in (IntegrationMethod.EULER, IntegrationMethod.RK):
             nominal, calibrated = rows[NOMINAL][method].rmse, rows[CALIBRATED][method].rmse
             assert calibrated < 0.5 * nominal and calibrated < bounds[bag], (bag, method)
-    # physical, not bent to one bag's path: each bag alone gives the same radius (whole-
-    # trajectory fits gave 0.0688 m from bag1 and 0.0677 m from bag2)
+    # physical, not bent to one bag's path: each bag alone gives the same radius (fits over
+    # whole trajectories do not: docs/benchmarks.md, History)
     radius = [calibrate([course]).geometry.wheel_radius for course in courses]
     assert radius[0] == pytest.approx(radius[1], rel=0.003)
     assert result.geometry.wheel_radius == pytest.approx(np.mean(radius), rel=0.003)

@@ -1,6 +1,7 @@
 """The live node's core: running N, r and l+w from synchronised pairs of simulated data."""
 
 import math
+import os
 
 import numpy as np
 import pytest
@@ -92,10 +93,18 @@ def test_a_robot_at_rest_informs_nothing():
 
 def test_held_poses_and_dropouts_are_rejected():
     run = recording('rotate', 4)
-    held = set(range(2000, 2150)) | set(range(5000, 5050))
+    paired = [j for _, j in pairs(run)]
+    # Each hold starts right after a paired pose: the calibration sees only paired poses, so
+    # a pose it never saw (a hold after an unpaired one) is not a repeat to it. Which poses
+    # get paired depends on the simulated stamps, which differ between numpy versions.
+    holds = {}  # held sample -> the sample whose pose it repeats
+    for start, length in ((2000, 150), (5000, 50)):
+        last_seen = max(j for j in paired if j < start)
+        holds.update((j, last_seen) for j in range(last_seen + 1, last_seen + 1 + length))
+    held = set(holds)
 
     def pose(j):  # OptiTrack repeating the pose it had before it lost the marker
-        k = min(held) - 1 if 2000 <= j < 2150 else (4999 if 5000 <= j < 5050 else j)
+        k = holds.get(j, j)
         return run.gt_position[k, 0], run.gt_position[k, 1], run.gt_yaw[k]
 
     calibration = RunningCalibration(extrinsics=MARKER, max_interval=0.5)
@@ -152,3 +161,49 @@ def test_invalid_settings(option, value):
         RunningCalibration(**{option: value})
     with pytest.raises(ValueError, match='longer than min_interval'):
         RunningCalibration(min_interval=0.5, max_interval=0.2)
+
+
+# The node's check of ~output at start-up (project1_calibration.node imports rospy, but the
+# check is a plain function of the value).
+
+def test_output_path_that_can_be_written(tmp_path, monkeypatch):
+    from project1_calibration.node import writable_output
+    new = tmp_path / 'new.yaml'
+    assert writable_output('~output', str(new)) == str(new)
+    assert not new.exists()  # checking writes nothing
+    new.write_text('old estimates\n')
+    assert writable_output('~output', str(new)) == str(new)  # an existing file is overwritten
+    monkeypatch.setenv('HOME', str(tmp_path))
+    assert writable_output('~output', '~/later.yaml') == str(tmp_path / 'later.yaml')
+    monkeypatch.chdir(tmp_path)
+    assert writable_output('~output', 'relative.yaml') == str(tmp_path / 'relative.yaml')
+
+
+def test_output_path_that_cannot_be_written(tmp_path):
+    from project1.ros_params import ConfigError
+    from project1_calibration.node import writable_output
+    missing = str(tmp_path / 'nonexistent_dir' / 'x.yaml')
+    for value, message in ((missing, "a file in an existing directory, got '%s'" % missing),
+                           (str(tmp_path), "a file path, not a directory, got '%s'" % tmp_path),
+                           ('', "a file path, got ''"), (5, 'a file path, got 5')):
+        with pytest.raises(ConfigError) as error:
+            writable_output('~output', value)
+        assert str(error.value) == '~output must be ' + message
+
+
+@pytest.mark.skipif(os.geteuid() == 0, reason='root may write into a read-only directory')
+def test_output_in_a_read_only_directory(tmp_path):
+    from project1.ros_params import ConfigError
+    from project1_calibration.node import writable_output
+    locked = tmp_path / 'locked'
+    locked.mkdir()
+    (locked / 'old.yaml').write_text('old estimates\n')
+    (locked / 'old.yaml').chmod(0o444)
+    locked.chmod(0o555)
+    try:
+        with pytest.raises(ConfigError, match='~output must be a file in a writable directory'):
+            writable_output('~output', str(locked / 'x.yaml'))
+        with pytest.raises(ConfigError, match='~output must be a writable file'):
+            writable_output('~output', str(locked / 'old.yaml'))
+    finally:
+        locked.chmod(0o755)

@@ -1,10 +1,12 @@
-"""The evaluate command (project1.evaluate_bag) and the relative errors and TUM export of
-project1.evaluation.
+"""The evaluate command (project1.evaluate_bag), its plots (project1.plotting), and the
+relative errors and TUM export of project1.evaluation.
 
 The TUM files are checked against the bag's own ground-truth messages, and the ATE they
 imply (computed here with numpy, the way evo_ape computes its translation APE) against the
 command's table; with evo installed, evo_ape itself must agree within 1e-6 (it is not a
-dependency: the test says so and skips that comparison when evo_ape is missing). The
+dependency: the test says so and skips that comparison when evo_ape is missing). What each
+option means is checked against evaluations made another way (the bag's /odom against the
+same odometry computed from its input; the library with the options' values). The
 relative errors are checked on constructed trajectories whose answer is known.
 """
 
@@ -19,12 +21,14 @@ import pytest
 import rosbag
 from geometry_msgs.msg import PoseStamped
 
-from project1 import evaluate_bag, offline
+from project1 import evaluate_bag, offline, plotting
 from project1.bag_io import write_course_bag
+from project1.config import OdometryNodeConfig
 from project1.evaluation import Evaluation, relative_error
 from project1.frames import GroundTruthExtrinsics, compose
-from project1.kinematics import MecanumKinematics, RobotGeometry
-from project1.config import OdometryNodeConfig
+from project1.integration import IntegrationMethod
+from project1.kinematics import RobotGeometry
+from project1.odometry import Pose2D, VelocitySource
 from project1.params_file import write_params_file
 from project1.simulator import SimulationConfig, simulate
 
@@ -53,10 +57,25 @@ def run_evaluate(arguments, capsys):
     return capsys.readouterr().out
 
 
+def table(output):
+    """The printed table: {row label: {column label: value}} (columns 2+ spaces apart)."""
+    lines = output.splitlines()
+    header = next(k for k, line in enumerate(lines)
+                  if line.startswith('error of the OptiTrack marker pose'))
+    labels = re.split(r'\s{2,}', lines[header].strip())[1:]
+    rows = {}
+    for line in lines[header + 1:]:
+        cells = re.split(r'\s{2,}', line.strip())
+        if len(cells) != len(labels) + 1:
+            break
+        rows[cells[0]] = dict(zip(labels, (float(cell) for cell in cells[1:])))
+    return rows
+
+
 def table_value(output, label):
-    match = re.search(r'^%s\s+(\S+)$' % re.escape(label), output, re.MULTILINE)
-    assert match, (label, output)
-    return float(match.group(1))
+    """The value of a row of a one-column table."""
+    (value,) = table(output)[label].values()
+    return value
 
 
 def load_tum(path):
@@ -64,9 +83,11 @@ def load_tum(path):
 
 
 def test_tum_files_hold_the_compared_poses(bags, tmp_path, capsys):
-    output = run_evaluate([bags['out'], '--params', bags['params'], '-d', str(tmp_path)],
+    output = run_evaluate([bags['out'], '--extrinsics', bags['params'], '-d', str(tmp_path)],
                           capsys)
     assert 'odometry: /odom of the bag' in output
+    assert re.search(r'^ground truth: \d+ messages, \d+ samples compared.*; alignment on the '
+                     r'first \d+ samples$', output, re.MULTILINE), output
     truth = load_tum(tmp_path / 'out_groundtruth.tum')
     odometry = load_tum(tmp_path / 'out_odometry.tum')
     assert truth.shape == odometry.shape and truth.shape[1] == 8
@@ -131,24 +152,158 @@ def test_odometry_computed_from_the_input_bag_equals_the_output_bags(bags, tmp_p
                                                          abs=1e-12)
 
 
-def test_recompute_uses_the_given_parameters(bags, capsys, tmp_path):
+def test_recompute_uses_the_given_parameters_beside_the_nominal(bags, capsys, tmp_path):
     nominal = run_evaluate([bags['out'], '--recompute', '--no-plots', '-d', str(tmp_path)],
                            capsys)
-    true = run_evaluate([bags['out'], '--params', bags['params'], '--no-plots',
-                         '-d', str(tmp_path)], capsys)
     assert 'r=0.070000' in nominal and '/wheel_states integrated' in nominal
+    output = run_evaluate([bags['out'], '--recompute', '--params', bags['params'],
+                           '--no-plots', '-d', str(tmp_path)], capsys)
+    rmse = table(output)['ATE position RMSE (m)']
+    assert list(rmse) == ['nominal, Euler', 'true.yaml, Euler']
+    assert rmse['nominal, Euler'] == table_value(nominal, 'ATE position RMSE (m)')
+    # the params column is the bag's /odom (made with the true parameters) through the true
+    # extrinsics; the nominal one has none
+    recorded = evaluate_bag.evaluate_bag(bags['out'], extrinsics=TRUE_EXTRINSICS)
+    assert rmse['true.yaml, Euler'] == pytest.approx(recorded.evaluation.rmse, abs=5e-5)
     # nominal r and N are off by 5 % and 7 %: centimetres of error, against millimetres
-    assert table_value(nominal, 'ATE position RMSE (m)') > \
-        5 * table_value(true, 'ATE position RMSE (m)')
+    assert rmse['nominal, Euler'] > 5 * rmse['true.yaml, Euler']
+    line = re.search(r'^true\.yaml, Euler: ATE RMSE %.4f m with the nominal parameters -> '
+                     r'%.4f m \(([0-9.]+)x smaller\)$' % (rmse['nominal, Euler'],
+                                                        rmse['true.yaml, Euler']),
+                     output, re.MULTILINE)
+    assert line, output
+    assert float(line.group(1)) == pytest.approx(
+        rmse['nominal, Euler'] / rmse['true.yaml, Euler'], rel=0.05)  # of rounded figures
 
 
-def test_plots_are_written(bags, tmp_path, capsys):
-    output = run_evaluate([bags['in'], '--params', bags['params'], '-d', str(tmp_path)],
-                          capsys)
+def test_recorded_odometry_through_the_extrinsics_equals_it_computed(bags, capsys, tmp_path):
+    """OUT.bag --extrinsics P.yaml: the bag's /odom (odometry_from_bag with P.yaml) through
+    P.yaml's marker extrinsics, which is what IN.bag --params P.yaml computes."""
+    recorded = run_evaluate([bags['out'], '--extrinsics', bags['params'], '--no-plots',
+                             '-d', str(tmp_path)], capsys)
+    computed = run_evaluate([bags['in'], '--params', bags['params'], '--no-plots',
+                             '-d', str(tmp_path)], capsys)
+    bare = run_evaluate([bags['out'], '--no-plots', '-d', str(tmp_path)], capsys)
+    assert 'odometry: /odom of the bag' in recorded
+    recorded_rows, computed_rows = table(recorded), table(computed)
+    for row in recorded_rows:  # the same figures (to 1e-12, as printed)
+        assert recorded_rows[row]['/odom of the bag'] == computed_rows[row]['true.yaml, Euler'], \
+            row
+    assert 'extrinsics: marker (0.0500, -0.0200) m in base_link, yaw offset 0.0300 rad, ' \
+        'time offset 0.0100 s' in recorded
+    # without them the marker's lever arm and yaw offset show as error
+    assert table_value(bare, 'ATE position RMSE (m)') > \
+        2 * table_value(recorded, 'ATE position RMSE (m)')
+
+
+@pytest.mark.parametrize('options', [['--params', 'PARAMS'], ['--method', 'rk'],
+                                     ['--velocity-source', 'rpm'],
+                                     ['--params', 'PARAMS', '--method', 'exact']])
+def test_options_of_a_computation_are_refused_on_a_recorded_odom(bags, tmp_path, capsys,
+                                                                 options):
+    options = [bags['params'] if option == 'PARAMS' else option for option in options]
+    with pytest.raises(SystemExit) as exit_info:
+        evaluate_bag.main([bags['out'], '-d', str(tmp_path)] + options)
+    err = capsys.readouterr().err
+    assert exit_info.value.code == 2 and len(err.strip().splitlines()) == 1, err
+    assert err.startswith('evaluate: error: %s has /odom, which is evaluated as recorded: '
+                          % bags['out'])
+    assert 'add --recompute' in err and '--extrinsics PARAMS.yaml alone' in err
+    for option in options[::2]:
+        assert option in err
+    assert not os.listdir(tmp_path)  # refused before anything was written
+
+
+def test_initial_pose_is_refused_because_the_alignment_takes_it_away(bags, tmp_path, capsys):
+    for bag in (bags['in'], bags['out']):
+        with pytest.raises(SystemExit) as exit_info:
+            evaluate_bag.main([bag, '--initial-pose', '1', '2', '0.5', '-d', str(tmp_path)])
+        err = capsys.readouterr().err
+        assert exit_info.value.code == 2 and len(err.strip().splitlines()) == 1, err
+        assert 'aligned to the first ground-truth pose' in err
+    # what the refusal says: a start pose changes no figure
+    moved = OdometryNodeConfig(geometry=TRUE_GEOMETRY, initial_pose=Pose2D(1.0, 2.0, 0.5))
+    at_zero = OdometryNodeConfig(geometry=TRUE_GEOMETRY)
+    results = [evaluate_bag.evaluate_bag(bags['in'], config, TRUE_EXTRINSICS)
+               for config in (moved, at_zero)]
+    assert results[0].evaluation.summary() == pytest.approx(results[1].evaluation.summary(),
+                                                            abs=1e-9)
+
+
+def test_methods_and_velocity_source_are_each_computed(bags, tmp_path, capsys):
+    output = run_evaluate([bags['in'], '--params', bags['params'], '--method', 'euler',
+                           '--method', 'exact', '--velocity-source', 'rpm', '-d',
+                           str(tmp_path), '--no-plots'], capsys)
+    rmse = table(output)['ATE position RMSE (m)']
+    assert list(rmse) == ['nominal, Euler', 'nominal, Exact', 'true.yaml, Euler',
+                          'true.yaml, Exact']
+    assert output.count('velocities from rpm') == 4
+    ticks = evaluate_bag.evaluate_bag(bags['in'], OdometryNodeConfig(geometry=TRUE_GEOMETRY),
+                                      TRUE_EXTRINSICS)
+    assert abs(rmse['true.yaml, Euler'] - ticks.evaluation.rmse) > 1e-4  # rpm is not ticks
+    for method in (IntegrationMethod.EULER, IntegrationMethod.EXACT):
+        config = OdometryNodeConfig(geometry=TRUE_GEOMETRY, method=method,
+                                    velocity_source=VelocitySource.RPM)
+        expected = evaluate_bag.evaluate_bag(bags['in'], config, TRUE_EXTRINSICS)
+        label = 'true.yaml, %s' % evaluate_bag.METHOD_NAMES[method]
+        assert rmse[label] == pytest.approx(expected.evaluation.rmse, abs=5e-5)
+        # one TUM file per method; its ATE is the column's
+        tum = load_tum(tmp_path / ('in_odometry_%s.tum' % method.name.lower()))
+        truth = load_tum(tmp_path / 'in_groundtruth.tum')
+        distances = np.linalg.norm(tum[:, 1:3] - truth[:, 1:3], axis=1)
+        assert math.sqrt(np.mean(distances ** 2)) == pytest.approx(rmse[label], abs=5e-5)
+    assert not (tmp_path / 'in_odometry.tum').exists()
+
+
+def test_plots_are_written_and_name_what_they_show(bags, tmp_path, capsys, monkeypatch):
+    shown = []
+    write_plots = evaluate_bag.write_plots
+    monkeypatch.setattr(evaluate_bag, 'write_plots', lambda paths, evaluations, *args: (
+        shown.append(list(evaluations)) or write_plots(paths, evaluations, *args)))
+    output = run_evaluate([bags['in'], '--params', bags['params'], '--method', 'rk',
+                           '-d', str(tmp_path)], capsys)
+    assert shown == [['nominal, RK', 'true.yaml, RK']]  # the legends' labels
     for name in ('in_trajectory.png', 'in_errors.png'):
         path = tmp_path / name
         assert 'wrote %s' % path in output
         assert path.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n' and path.stat().st_size > 10000
+
+
+def figure_of(plot, monkeypatch, *args):
+    """The matplotlib figure a plotting function would save."""
+    figures = []
+    monkeypatch.setattr(plotting, '_save', lambda figure, path: figures.append(figure) or path)
+    plot('unused.png', *args)
+    return figures[0]
+
+
+def test_plots_show_every_series_and_explain_the_dropouts(monkeypatch):
+    times = np.concatenate([np.arange(0.0, 2.0, 0.01), np.arange(2.5, 4.0, 0.01)])
+    zeros = np.zeros_like(times)
+    same = constructed((times, zeros, zeros), (times + 0.01, zeros, zeros), times)
+    evaluations = {'nominal, RK': same, 'calibrated (p.yaml), RK': same}
+    (start, end), = plotting.dropouts(times)
+    assert (start, end) == (pytest.approx(1.99), pytest.approx(2.5))
+    for figure in (figure_of(plotting.plot_errors, monkeypatch, evaluations, 'errors'),
+                   figure_of(plotting.plot_trajectories, monkeypatch, evaluations, 'paths')):
+        legend = [text.get_text() for axes in figure.axes if axes.get_legend()
+                  for text in axes.get_legend().get_texts()]
+        assert any(text.startswith('ground-truth dropout: no sample for over 0.1 s, marker '
+                                   'lost (1, 0.5 s in all)') for text in legend), legend
+        for label in evaluations:
+            assert sum(text.startswith(label + ':') for text in legend) == 1, legend
+        # equal series: the first is drawn wider and under the second, so both show
+        for axes in figure.axes:
+            first, second = [line for line in axes.get_lines()
+                             if len(line.get_xdata()) >= len(times)][-2:]
+            assert first.get_linewidth() > second.get_linewidth() + 1.0
+            assert first.get_zorder() < second.get_zorder()
+    # no error line bridges the dropout: a NaN breaks each between its two sides
+    errors = figure_of(plotting.plot_errors, monkeypatch, evaluations, 'errors')
+    for axes in errors.axes:
+        for line in axes.get_lines():
+            x = np.asarray(line.get_xdata(), float)
+            assert np.isnan(x[np.searchsorted(times, 2.0)]), 'a line spans the dropout'
 
 
 # --- relative errors on constructed trajectories ---------------------------------------------
@@ -230,7 +385,8 @@ def test_bad_input_one_line_error_and_exit_2(bags, tmp_path, capsys):
     cases = [
         ([str(no_pose)], 'no /robot/pose topic'),
         ([str(only_pose)], 'no /wheel_states topic'),
-        ([bags['out'], '--params', str(missing_key)], r'missing key\(s\) wheel_position_x'),
+        ([bags['in'], '--params', str(missing_key)], r'missing key\(s\) wheel_position_x'),
+        ([bags['out'], '--extrinsics', str(missing_key)], 'has no ground_truth: section'),
         ([str(garbage)], 'not a readable bag'),
         ([str(tmp_path / 'absent.bag')], 'No such file'),
     ]

@@ -1,4 +1,5 @@
-"""project1.kinematics against hand-computed cases (SPEC section 2) and as exact inverses."""
+"""project1.kinematics against hand-computed cases (docs/robot_and_data.md, Kinematics) and
+as exact inverses."""
 
 import math
 

@@ -66,8 +66,9 @@ def test_tick_step_hand_computed():
                                                                abs=1e-12)
 
 
-def test_steps_follow_the_spec_equations():
-    # Independent computation of SPEC section 2 (Euler), message by message.
+def test_steps_follow_the_equations():
+    # Independent computation of the equations (docs/robot_and_data.md: Kinematics, Euler
+    # integration), message by message.
     odometry = WheelOdometry(kinematics=MecanumKinematics(RobotGeometry(wheel_radius=0.065)))
     r, lw, k = 0.065, 0.369, 2 * math.pi / 210
     x = y = theta = 0.0

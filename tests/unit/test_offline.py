@@ -23,7 +23,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from tf2_msgs.msg import TFMessage
 
-from conftest import course_bag
+from conftest import command_stderr, course_bag
 from testsupport.course_bags import REPO_ROOT
 from project1 import offline, rawbag
 from project1.bag_io import CourseBagError, write_course_bag
@@ -264,7 +264,7 @@ def test_params_file_and_initial_pose_are_used(sim_bag, tmp_path, recording):
                                expected, atol=1e-9)
 
 
-def test_progress_is_reported(sim_bag, tmp_path, recording):
+def test_progress_is_reported(sim_bag, tmp_path):
     calls = {}
 
     def progress(label):
@@ -272,17 +272,13 @@ def test_progress_is_reported(sim_bag, tmp_path, recording):
     odometry, _ = offline.odometry_for()
     out = str(tmp_path / 'out.bag')
     offline.odometry_from_bag(sim_bag, out, odometry, progress=progress)
-    n = len(recording.wheel_stamps)
-    assert set(calls) == {'reading %s' % sim_bag, 'odometry %s' % sim_bag, 'writing %s' % out}
-    assert calls['odometry %s' % sim_bag][0] == (0, n)
-    assert calls['odometry %s' % sim_bag][-1] == (n, n)
-    written = sum(1 for _ in rosbag.Bag(out).read_messages())
-    assert calls['writing %s' % out][-1] == (written, written)
+    # one pass, streamed: the bytes of the input read so far
+    assert set(calls) == {'odometry %s' % sim_bag}
     size = os.path.getsize(sim_bag)
-    reading = calls['reading %s' % sim_bag]
+    reading = calls['odometry %s' % sim_bag]
     assert reading[0][0] == 0 and 0.9 * size < reading[-1][0] == reading[-1][1] <= size
-    for phase in calls.values():
-        assert [done for done, _ in phase] == sorted(done for done, _ in phase)
+    assert [done for done, _ in reading] == sorted(done for done, _ in reading)
+    assert len(reading) >= 2
 
 
 # --- bad input ------------------------------------------------------------------------------
@@ -346,7 +342,7 @@ def test_command_line_script_without_traceback(tmp_path, sim_bag):
                              '--output', str(tmp_path / 'out.bag')],
                             capture_output=True, text=True)
     assert result.returncode == 2 and 'Traceback' not in result.stderr
-    assert result.stderr.strip().count('\n') == 0
+    assert command_stderr(result.stderr).strip().count('\n') == 0
     result = subprocess.run([sys.executable, str(script), sim_bag,
                              '--output', str(tmp_path / 'out.bag')],
                             capture_output=True, text=True)

@@ -8,6 +8,7 @@ import subprocess
 import numpy as np
 import pytest
 import rosbag
+import yaml
 
 from project1.bag_io import read_course_bag, write_course_bag
 from project1.frames import GroundTruthExtrinsics, compose
@@ -137,7 +138,8 @@ def test_dropouts():
 
 
 def test_velocity_field_is_motor_rad_per_minute(recordings):
-    # N from the velocity field as a calibration would do it (SPEC section 4):
+    # N from the velocity field as a calibration would do it (docs/robot_and_data.md, What
+    # the data determine):
     # N = dticks/dt * 2 pi * 60 / rpm, here over 0.5 s windows (the field lags by ~60 ms)
     recording = recordings['freestyle']
     dt = np.diff(recording.wheel_stamps)
@@ -177,9 +179,7 @@ def test_odometry_with_true_parameters_tracks_the_ground_truth(bags, recordings,
     (allowed 1.5 mm; these slow runs do not reach it). The start pose is the mean of the
     n ground-truth samples of the first 0.9 s at rest: its heading is off by up to
     ~4 yaw_noise / sqrt(n) (~1.6 mrad for n ~ 150), which also rotates the whole path
-    about the start.
-    Measured (seed 7, 30 s, all three methods): at most 2.4 mm and 3.8 mrad (0.7 mrad of
-    it the start heading), against bounds of 4.3 mm (Euler 5.6 mm) and 4.8 mrad.
+    about the start. (The margin the bounds leave: docs/benchmarks.md, History.)
     """
     data = read_course_bag(bags[trajectory])
     recording = recordings[trajectory]
@@ -228,6 +228,30 @@ def test_true_parameters_file_and_summary(tmp_path, capsys):
     expected = simulate(SimulationConfig(geometry=geometry, extrinsics=extrinsics,
                                          trajectory='rotate', duration=8.0, seed=3))
     np.testing.assert_array_equal(data.wheels.position, expected.wheel_position)
+
+
+def test_true_parameters_file_records_the_unseen_yaw(tmp_path, capsys):
+    out = tmp_path / 'slip.bag'
+    main([str(out), '--trajectory', 'freestyle', '--seed', '4', '--duration', '8',
+          '--unseen-yaw', '0.004', '-0.017'])
+    with open(str(tmp_path / 'slip.true.yaml')) as stream:
+        recorded = yaml.safe_load(stream)['simulation']
+    assert recorded == {'unseen_yaw_per_metre_forward': 0.004,
+                        'unseen_yaw_per_metre_left': -0.017}
+    # the file is still a complete params file for the odometry and the calibration
+    assert load_params_file(tmp_path / 'slip.true.yaml', complete=True) == (
+        RobotGeometry(), GroundTruthExtrinsics())
+    # and the bag is the simulation with that unseen yaw, which the ground truth shows
+    data = read_course_bag(out)
+    slipping = simulate(SimulationConfig(trajectory='freestyle', duration=8.0, seed=4,
+                                         unseen_yaw_per_metre=(0.004, -0.017)))
+    plain = simulate(SimulationConfig(trajectory='freestyle', duration=8.0, seed=4))
+    np.testing.assert_array_equal(data.ground_truth.x, slipping.gt_position[:, 0])
+    assert np.abs(slipping.gt_position[:, 0] - plain.gt_position[:, 0]).max() > 1e-4
+    main([str(tmp_path / 'plain.bag'), '--duration', '5'])
+    with open(str(tmp_path / 'plain.true.yaml')) as stream:
+        assert yaml.safe_load(stream)['simulation'] == {
+            'unseen_yaw_per_metre_forward': 0.0, 'unseen_yaw_per_metre_left': 0.0}
 
 
 def test_params_file_option_with_overrides(tmp_path, capsys):

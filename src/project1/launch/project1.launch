@@ -16,8 +16,11 @@
   <param name="initial_y" value="$(arg initial_y)"/>
   <param name="initial_theta" value="$(arg initial_theta)"/>
 
+  <!-- clear_params: what an earlier launch (e.g. its params_file) set in the node's private
+       namespace does not carry over into this one; initial_x/y/theta, outside it, are set
+       above on every launch. -->
   <node pkg="project1" type="fw_omnidirectional_robot_node" name="fw_omnidirectional_robot_node"
-        output="screen" required="true">
+        output="screen" required="true" clear_params="true">
     <rosparam if="$(eval params_file != '')" command="load" file="$(arg params_file)"/>
     <param name="velocity_source" value="$(arg velocity_source)"/>
     <param name="odometry_integration_type" value="$(arg odometry_integration_type)"/>

@@ -9,8 +9,10 @@
   <arg name="slop" default="0.01"/>
   <arg name="print_period" default="2.0"/>
 
+  <!-- clear_params: what an earlier launch (e.g. its params_file) set in the node's private
+       namespace does not carry over into this one. -->
   <node pkg="project1_calibration" type="calibration_node" name="calibration_node"
-        output="screen" required="true">
+        output="screen" required="true" clear_params="true">
     <rosparam if="$(eval params_file != '')" command="load" file="$(arg params_file)"/>
     <param name="output" value="$(arg output)"/>
     <param name="slop" value="$(arg slop)"/>

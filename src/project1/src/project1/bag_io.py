@@ -1,9 +1,10 @@
-"""Reading and writing bags in the course format (rosbag API only: no master, no rospy).
+"""Reading and writing bags in the course format (no master, no rospy).
 
 The course format: ``/wheel_states`` sensor_msgs/JointState (cumulative encoder ticks in
 ``position``, motor rad/min in ``velocity``, joints found by name) and ``/robot/pose``
 geometry_msgs/PoseStamped (the OptiTrack marker in ``world``). ``read_course_bag`` turns
-such a bag into numpy arrays for offline work (calibration, evaluation, tests);
+such a bag into numpy arrays for offline work (calibration, evaluation, tests), reading it
+through project1.rawbag (the streaming reader; rosbag's API for the bags it leaves to it);
 ``write_course_bag`` writes a simulated recording (project1.simulator) in that format.
 """
 
@@ -19,6 +20,7 @@ from sensor_msgs.msg import JointState
 from .frames import yaw_from_quaternion
 from .kinematics import WHEELS
 from .odometry import Skip, WheelReader
+from .rawbag import CourseBagError, open_bag, open_raw_bag  # noqa: F401  (bag_io's names too)
 
 WHEEL_TOPIC = '/wheel_states'
 POSE_TOPIC = '/robot/pose'
@@ -30,18 +32,13 @@ WORLD_FRAME = 'world'
 # rosbag is imported where it is used: it costs a tenth of a second at start-up, which
 # tools that only need this module's names and errors (odometry_from_bag) do not pay.
 
-NO_POSITION = 'position is empty'
 NON_FINITE_POSE = 'ground truth: a pose is NaN or infinite'
-PROGRESS_EVERY = 500  # messages between progress calls
+PROGRESS_EVERY = 500  # messages between progress calls while writing
 
 # Bag record time = stamp + these latencies: the recorder sees a message shortly after it
 # was stamped; the ground truth's record time follows the wheel clock (see the simulator).
 WHEEL_RECORD_LATENCY = 0.001
 POSE_RECORD_LATENCY = 0.002
-
-
-class CourseBagError(ValueError):
-    """A bag that cannot be used as a course bag; the message says why in one line."""
 
 
 @dataclass
@@ -73,8 +70,12 @@ def _stamp_seconds(header):
     return header.stamp.secs + 1e-9 * header.stamp.nsecs
 
 
+_NO_RPM = (math.nan,) * 4
+
+
 class _WheelCollector:
-    """Checks each JointState like WheelOdometry does and keeps the well-formed ones."""
+    """Checks each JointState with the odometry's own check (WheelReader.read, position
+    required: the calibration counts ticks) and keeps the well-formed ones."""
 
     def __init__(self, wheel_names):
         self.reader = WheelReader(wheel_names)
@@ -82,30 +83,19 @@ class _WheelCollector:
         self.skipped = {}
 
     def _skip(self, reason):
-        text = getattr(reason, 'value', reason)  # a Skip or a text of this module
-        self.skipped[text] = self.skipped.get(text, 0) + 1
+        self.skipped[reason.value] = self.skipped.get(reason.value, 0) + 1
 
     def add(self, msg):
         stamp = _stamp_seconds(msg.header)
         if stamp == 0.0:
             return self._skip(Skip.ZERO_STAMP)
-        indices = self.reader.indices(msg.name)
-        if indices is None:
-            return self._skip(Skip.MISSING_WHEEL)
-        count = len(msg.name)
-        position, velocity = msg.position, msg.velocity
-        if not position:
-            return self._skip(NO_POSITION)
-        if len(position) != count or (velocity and len(velocity) != count):
-            return self._skip(Skip.LENGTH_MISMATCH)
-        ticks = [position[i] for i in indices]
-        rpm = [velocity[i] for i in indices] if velocity else [math.nan] * 4
-        if not all(math.isfinite(v) for v in ticks) or \
-                (velocity and not all(math.isfinite(v) for v in rpm)):
-            return self._skip(Skip.NON_FINITE)
+        wheels = self.reader.read(msg.name, msg.position, msg.velocity, require_position=True)
+        if wheels.__class__ is Skip:
+            return self._skip(wheels)
+        ticks, rpm = wheels
         self.stamps.append(stamp)
         self.position.append(ticks)
-        self.velocity.append(rpm)
+        self.velocity.append(rpm if rpm is not None else _NO_RPM)
 
     def series(self):
         return WheelSeries(np.asarray(self.stamps, dtype=float),
@@ -138,22 +128,6 @@ class PoseCollector:
                           self.frame_id or '')
 
 
-def open_bag(path):
-    """rosbag.Bag opened for reading; CourseBagError saying in one line why it cannot be."""
-    import rosbag
-    try:
-        return rosbag.Bag(str(path), 'r')
-    except rosbag.ROSBagUnindexedException:
-        raise CourseBagError('%s: the bag is not indexed (run: rosbag reindex %s)'
-                             % (path, path))
-    except (rosbag.ROSBagException, rosbag.ROSBagFormatException) as error:
-        raise CourseBagError('%s: not a readable bag (%s)' % (path, error))
-    except UnicodeDecodeError:  # rosbag decodes the first line as its version text
-        raise CourseBagError('%s: not a readable bag (no rosbag version line)' % path)
-    except OSError as error:
-        raise CourseBagError('cannot open bag %s: %s' % (path, error.strerror or error))
-
-
 def no_usable_messages(path, topic, skipped):
     """The CourseBagError for a bag none of whose ``topic`` messages could be used;
     ``skipped``: reason text -> count."""
@@ -177,40 +151,52 @@ def check_topic(path, types, topic, expected_type, required):
     return True
 
 
+def check_definition(path, bag, topic, msg_type):
+    """CourseBagError unless every connection of ``topic`` carries ``msg_type``'s own
+    definition (md5sum): the messages are decoded with the installed class."""
+    for connection in bag.connections:
+        md5sum = connection.header.get(b'md5sum', b'').decode()
+        if connection.topic == topic and md5sum not in (msg_type._md5sum, '*'):
+            raise CourseBagError('%s: topic %s was recorded with another definition of %s '
+                                 '(md5sum %s, this installation has %s)'
+                                 % (path, topic, msg_type._type, md5sum, msg_type._md5sum))
+
+
+def decode_message(path, message, msg_type):
+    """The ``msg_type`` message of a rawbag.RawMessage; CourseBagError if it does not
+    deserialise."""
+    msg = msg_type()
+    try:
+        msg.deserialize(bytes(message.data))
+    except Exception as error:  # genpy raises struct.error, DeserializationError, ...
+        raise CourseBagError('%s: a %s message cannot be decoded (%s)'
+                             % (path, message.connection.topic, error))
+    return msg
+
+
 def read_course_bag(path, wheel_topic=WHEEL_TOPIC, pose_topic=POSE_TOPIC,
-                    wheel_names=WHEELS, progress=None):
+                    wheel_names=WHEELS, progress=None, rosbag_api=False):
     """CourseData of a course bag; CourseBagError if it is not one.
 
     Malformed wheel messages are left out and counted in ``skipped``; ``progress`` is an
     optional callable(done, total) (e.g. progress.ProgressLine) called every few hundred
-    messages.
+    messages. ``rosbag_api``: read through rosbag's Python API (for comparisons).
     """
-    import rosbag
     wheels = _WheelCollector(wheel_names)
     poses = PoseCollector()
-    with open_bag(path) as bag:
-        topics = bag.get_type_and_topic_info().topics
-        types = {name: info.msg_type for name, info in topics.items()}
+    with open_raw_bag(path, rosbag_api) as bag:
+        types = bag.topic_types()
         check_topic(path, types, wheel_topic, WHEEL_TYPE, required=True)
         has_pose = check_topic(path, types, pose_topic, POSE_TYPE, required=False)
+        check_definition(path, bag, wheel_topic, JointState)
+        if has_pose:
+            check_definition(path, bag, pose_topic, PoseStamped)
         wanted = [wheel_topic] + ([pose_topic] if has_pose else [])
-        total = sum(topics[topic].message_count for topic in wanted)
-        done = 0
-        if progress:
-            progress(0, total)
-        try:
-            for topic, msg, _ in bag.read_messages(topics=wanted):
-                if topic == wheel_topic:
-                    wheels.add(msg)
-                else:
-                    poses.add(msg)
-                done += 1
-                if progress and done % PROGRESS_EVERY == 0:
-                    progress(done, total)
-        except (rosbag.ROSBagException, rosbag.ROSBagFormatException) as error:
-            raise CourseBagError('%s: the bag is damaged (%s)' % (path, error))
-        if progress:
-            progress(total, total)
+        for message in bag.messages(wanted, progress):
+            if message.connection.topic == wheel_topic:
+                wheels.add(decode_message(path, message, JointState))
+            else:
+                poses.add(decode_message(path, message, PoseStamped))
     if not wheels.stamps:
         raise no_usable_messages(path, wheel_topic, wheels.skipped)
     skipped = dict(wheels.skipped)

@@ -69,7 +69,7 @@ def main(argv=None):
         if args.plot:
             os.makedirs(args.plot, exist_ok=True)
             written = write_plots(output_paths(args.plot, args.recorded),
-                                  {'odometry': result.evaluation},
+                                  {result.label: result.evaluation},
                                   os.path.basename(args.input), result.frame_id or 'world')
     except ValueError as error:  # CourseBagError, EvaluationError, ParamsFileError
         parser.exit(2, 'demo_report: error: %s\n' % error)
@@ -88,7 +88,7 @@ def main(argv=None):
     q = pose.orientation
     print('final pose (odom): x %.4f m, y %.4f m, theta %.4f rad'
           % (pose.position.x, pose.position.y, yaw_from_quaternion(q.x, q.y, q.z, q.w)))
-    print('\n'.join(report_lines(result, extrinsics)))
+    print('\n'.join(report_lines(result)))
     for path in written:
         print('plot: %s' % path)
     if lost:

@@ -126,8 +126,8 @@ class GroundTruthSamples:
 def ground_truth_samples(poses):
     """GroundTruthSamples from a bag_io.PoseSeries (or anything with the same fields).
 
-    OptiTrack repeats its last pose, with new stamps, while it has lost the marker (a third
-    of the samples in bag2): such exact repeats are not measurements and are left out.
+    OptiTrack repeats its last pose, with new stamps, while it has lost the marker (44 % of
+    the samples in bag2): such exact repeats are not measurements and are left out.
     """
     stamps = np.asarray(poses.stamps, dtype=float)
     columns = np.stack([np.asarray(poses.x, float), np.asarray(poses.y, float),

@@ -42,7 +42,8 @@ class RobotGeometry:
 
     @property
     def length_share(self):
-        """l / (l + w): the ratio a calibrated l + w is split by (SPEC section 3)."""
+        """l / (l + w): the ratio a calibrated l + w is split by (docs/robot_and_data.md,
+        What the data determine)."""
         return self.wheel_position_x / self.half_size_sum
 
     def with_half_size_sum(self, half_size_sum):

@@ -12,13 +12,16 @@ headers), except those the new outputs replace: every input message on /odom, /c
 .../fw_omnidirectional_robot_node, e.g. a previous output); other /tf publishers'
 transforms stay. The output bag is written sorted by bag time, like a recording.
 
-Bags are read and written with project1.rawbag (rosbag's per-message API would cost more
-than everything else together; docs/benchmarks.md has the figures).
+The bag is streamed: read chunk by chunk and written as it goes (project1.rawbag; rosbag's
+per-message API would cost more than everything else together, docs/benchmarks.md), so
+memory holds a chunk and ``REORDER_WINDOW`` of messages, whatever the bag's size.
 """
 
 import argparse
 import dataclasses
+import heapq
 import io
+import itertools
 import os
 import sys
 from dataclasses import dataclass, field
@@ -30,17 +33,18 @@ from tf2_msgs.msg import TFMessage
 
 from project1.msg import WheelSpeed
 
-from .bag_io import WHEEL_TOPIC, WHEEL_TYPE, CourseBagError, check_topic, no_usable_messages
+from .bag_io import WHEEL_TOPIC, WHEEL_TYPE, CourseBagError, check_definition, check_topic, \
+    decode_message, no_usable_messages
 from .config import OdometryNodeConfig
 from .frames import GroundTruthExtrinsics
 from .integration import IntegrationMethod
 from .kinematics import RobotGeometry
 from .odometry import Event, Pose2D, VelocitySource
-from .odometry_messages import OdometryMessages, WheelSpeedMessage, stamp_ns
+from .odometry_messages import OdometryMessages, WheelSpeedMessage
 from .pipeline import OdometryPipeline
 from .params_file import load_params_file
 from .progress import ProgressLine
-from .rawbag import Connection, RawMessage, read_bag, write_bag
+from .rawbag import BagWriter, Connection, RawMessage, open_raw_bag
 
 NODE_NAME = '/fw_omnidirectional_robot_node'
 ODOM_TOPIC = '/odom'
@@ -49,7 +53,9 @@ WHEELS_RPM_TOPIC = '/wheels_rpm'
 TF_TOPIC = '/tf'
 OUTPUT_TYPES = {ODOM_TOPIC: Odometry, TF_TOPIC: TFMessage, CMD_VEL_TOPIC: TwistStamped,
                 WHEELS_RPM_TOPIC: WheelSpeed}
-PROGRESS_EVERY = 1000  # wheel messages between progress calls
+# ns of bag time the output is held back to be written in time order: an output's bag time
+# is its input's header stamp, a little before the input's own record time.
+REORDER_WINDOW = 10 * 1000000000
 
 
 @dataclass
@@ -89,7 +95,7 @@ class BagOutputs:
         # rospy's publisher numbers a top-level header (all outputs but TFMessage have one)
         self._numbered = {topic for topic in self.connections
                           if 'header' in OUTPUT_TYPES[topic].__slots__}
-        self.records = []  # RawMessages in publication order
+        self.records = []  # RawMessages of the last update, in publication order
         self._buffer = io.BytesIO()
 
     def _write(self, topic, msg, stamp):
@@ -106,7 +112,8 @@ class BagOutputs:
                                        buffer.getvalue()))
 
     def update(self, output):
-        """The messages the node publishes for one pipeline.OdometryOutput."""
+        """The RawMessages the node publishes for one pipeline.OdometryOutput."""
+        self.records = []
         messages = self.messages
         messages.fill(output)
         stamp = output.stamp
@@ -116,6 +123,33 @@ class BagOutputs:
             self._write(TF_TOPIC, messages.tf, stamp)
         self._write(CMD_VEL_TOPIC, messages.twist, stamp)
         self._write(WHEELS_RPM_TOPIC, self.wheel_speed.fill(output.wheel_speed), stamp)
+        return self.records
+
+
+class TimeOrderedWriter:
+    """Writes messages in bag-time order, holding each back ``window`` ns of bag time:
+    inputs come in time order, and the outputs of an input, stamped a little earlier, are
+    put among them. At equal times inputs come first, outputs in publication order."""
+
+    def __init__(self, write, window=REORDER_WINDOW):
+        self.write = write
+        self.window = window
+        self._heap = []
+        self._order = itertools.count()
+
+    def add(self, message, is_output):
+        heapq.heappush(self._heap, (message.time_ns, is_output, next(self._order), message))
+
+    def flush_before(self, time_ns):
+        heap, write = self._heap, self.write
+        limit = time_ns - self.window
+        while heap and heap[0][0] < limit:
+            write(heapq.heappop(heap)[3])
+
+    def flush(self):
+        heap, write = self._heap, self.write
+        while heap:
+            write(heapq.heappop(heap)[3])
 
 
 def no_progress(label):
@@ -127,32 +161,45 @@ def odometry_from_bag(in_path, out_path, config, wheel_topic=WHEEL_TOPIC, progre
     """Runs the pipeline of ``config`` (a config.OdometryNodeConfig) over IN.bag and writes
     OUT.bag; an OfflineSummary.
 
-    ``progress(label)`` gives the optional callable(done, total) of each phase ('reading
-    IN.bag', 'odometry IN.bag', 'writing OUT.bag'), e.g. ``ProgressLine``. CourseBagError
-    for an input that cannot be read or has no usable wheel message, or an output that cannot
-    be written.
+    ``progress(label)`` gives the optional callable(done, total) of the run ('odometry
+    IN.bag'), e.g. ``ProgressLine``. CourseBagError for an input that cannot be read or has
+    no usable wheel message, or an output that cannot be written (nothing is left of it).
     """
     if os.path.abspath(in_path) == os.path.abspath(out_path):
         raise CourseBagError('%s: the output would overwrite the input' % out_path)
-    connections, inputs = read_bag(in_path, progress('reading %s' % in_path))
-    check_topic(in_path, {c.topic: c.datatype for c in connections}, wheel_topic, WHEEL_TYPE,
-                required=True)
     summary = OfflineSummary()
     pipeline = OdometryPipeline(config)
     outputs = BagOutputs(pipeline)
-    for output in wheel_updates(in_path, inputs, pipeline, wheel_topic, summary,
-                                progress('odometry %s' % in_path)):
-        outputs.update(output)
-    kept = [message for message in inputs if not _replaced(message.connection)]
-    summary.copied = len(kept)
-    summary.replaced = len(inputs) - len(kept)
-    messages = kept + outputs.records
-    messages.sort(key=_bag_time)  # stable: at equal times inputs first, outputs in order
-    try:
-        write_bag(out_path, messages, progress=progress('writing %s' % out_path))
-    except OSError as error:
-        _remove(out_path)
-        raise CourseBagError('cannot write bag %s: %s' % (out_path, error.strerror or error))
+    with open_raw_bag(in_path) as bag:
+        check_topic(in_path, {c.topic: c.datatype for c in bag.connections}, wheel_topic,
+                    WHEEL_TYPE, required=True)
+        check_definition(in_path, bag, wheel_topic, JointState)
+        try:
+            with BagWriter(out_path) as writer:
+                ordered = TimeOrderedWriter(writer.write)
+                for message in bag.messages(progress=progress('odometry %s' % in_path)):
+                    if message.connection.topic == wheel_topic:
+                        output = _wheel_update(in_path, message, pipeline, summary)
+                        if output is not None:
+                            for record in outputs.update(output):
+                                ordered.add(record, True)
+                    if _replaced(message.connection):
+                        summary.replaced += 1
+                    else:
+                        summary.copied += 1
+                        ordered.add(message, False)
+                    ordered.flush_before(message.time_ns)
+                _count_pipeline(pipeline, summary)
+                if summary.final_pose is None:
+                    raise no_usable_messages(in_path, wheel_topic, {
+                        why.value: n for why, n in summary.skipped.items()})
+                ordered.flush()
+        except OSError as error:
+            _remove(out_path)
+            raise CourseBagError('cannot write bag %s: %s' % (out_path, error.strerror or error))
+        except BaseException:
+            _remove(out_path)
+            raise
     summary.written = dict(outputs.written)
     return summary
 
@@ -164,49 +211,24 @@ def _replaced(connection):
     return connection.topic in OUTPUT_TYPES
 
 
-def _bag_time(message):
-    return message.secs, message.nsecs
+def _wheel_update(path, message, pipeline, summary):
+    """The pipeline.OdometryOutput of one wheel RawMessage, or None when it is skipped."""
+    msg = decode_message(path, message, JointState)
+    summary.wheel_messages += 1
+    stamp = msg.header.stamp
+    output = pipeline.wheel_states(stamp.secs * 1000000000 + stamp.nsecs, msg.name,
+                                   msg.position, msg.velocity)
+    if output is not None:
+        summary.final_pose = (output.x, output.y, output.theta)
+    return output
 
 
-def decode_message(path, message, msg_type, topic):
-    """The ``msg_type`` message of a RawMessage; CourseBagError if it does not deserialise."""
-    msg = msg_type()
-    try:
-        msg.deserialize(bytes(message.data))
-    except Exception as error:  # genpy raises struct.error, DeserializationError, ...
-        raise CourseBagError('%s: a %s message cannot be decoded (%s)' % (path, topic, error))
-    return msg
-
-
-def wheel_updates(in_path, inputs, pipeline, wheel_topic, summary, progress=None):
-    """The pipeline.OdometryOutput of each wheel message among ``inputs`` (RawMessages in bag
-    order) that ``pipeline`` used; the pipeline's counts of skips and re-anchoring events
-    end in ``summary``."""
-    wheel_states = pipeline.wheel_states
-    total = sum(1 for message in inputs if message.connection.topic == wheel_topic)
-    if progress:
-        progress(0, total)
-    for message in inputs:
-        if message.connection.topic != wheel_topic:
-            continue
-        msg = decode_message(in_path, message, JointState, wheel_topic)
-        summary.wheel_messages += 1
-        if progress and summary.wheel_messages % PROGRESS_EVERY == 0:
-            progress(summary.wheel_messages, total)
-        output = wheel_states(stamp_ns(msg.header.stamp), msg.name, msg.position,
-                              msg.velocity)
-        if output is not None:
-            summary.final_pose = (output.x, output.y, output.theta)
-            yield output
-    if progress:
-        progress(total, total)
+def _count_pipeline(pipeline, summary):
+    """The pipeline's counts of skips and re-anchoring events into ``summary``."""
     counts = pipeline.counts
     summary.skipped = {why: n for why, n in counts.skipped.items() if n}
     summary.events = {event: n for event, n in counts.events.items()
                       if n and event is not Event.FIRST}
-    if summary.final_pose is None:
-        raise no_usable_messages(in_path, wheel_topic,
-                                 {why.value: n for why, n in summary.skipped.items()})
 
 
 def _remove(path):

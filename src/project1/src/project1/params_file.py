@@ -4,7 +4,8 @@ Keys: wheel_radius, wheel_position_x, wheel_position_y, encoder_cpr, gear_ratio,
 ``ground_truth:`` marker_x, marker_y, yaw_offset, time_offset. Missing keys take the nominal
 value (``complete=True``: every geometry key, and every ground_truth key if the section is
 there, must be given); an unknown, non-numeric or non-positive value is an error that names
-the key.
+the key. A ``simulation:`` section (how simulate_bag made a bag: not robot parameters) is
+skipped, so that a simulated bag's OUT.true.yaml reads like any params file.
 """
 
 import yaml
@@ -14,6 +15,7 @@ from .kinematics import RobotGeometry
 
 GEOMETRY_KEYS = tuple(RobotGeometry().as_dict())
 GROUND_TRUTH_KEYS = tuple(GroundTruthExtrinsics().as_dict())
+SIMULATION_SECTION = 'simulation'
 
 
 class ParamsFileError(ValueError):
@@ -33,7 +35,7 @@ def parse_params(data, source='parameters', complete=False):
         data = {}
     if not isinstance(data, dict):
         raise ParamsFileError('%s: expected a mapping of parameter names to numbers' % source)
-    unknown = sorted(set(data) - set(GEOMETRY_KEYS) - {'ground_truth'})
+    unknown = sorted(set(data) - set(GEOMETRY_KEYS) - {'ground_truth', SIMULATION_SECTION})
     if unknown:
         raise ParamsFileError('%s: unknown key(s) %s' % (source, ', '.join(map(str, unknown))))
     ground_truth = data.get('ground_truth') or {}

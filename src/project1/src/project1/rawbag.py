@@ -1,27 +1,41 @@
-"""Bulk raw reading and writing of rosbag v2.0 files, for offline tools that copy whole bags.
+"""Streaming raw reading and writing of rosbag v2.0 files: the one bag-reading path of the
+offline tools (odometry_from_bag, evaluate, calibrate).
 
-rosbag's Python API costs some 10-20 us per message written (an index kept sorted with
-Python-level time comparisons, a header dict per record) and about 9 us per message read
-(a seek and a header parse per message): at the course bags' sizes that alone would hold
-odometry_from_bag under 100x real time. Here a bag is read chunk by chunk, front to back,
-and written in one go, messages sorted by time, with the records built from bytes; the
-format is rosbag's own (http://wiki.ros.org/Bags/Format/2.0): uncompressed chunks, an index
-record per connection and chunk, connection and chunk-info records at the end.
+rosbag's Python API costs about 9 us per message read (a seek and a header parse per
+message) and 10-20 us per message written (an index kept sorted with Python-level time
+comparisons, a header dict per record): at the course bags' sizes that alone would hold
+odometry_from_bag under 100x real time. Here the records are handled as bytes, in rosbag's
+own format (http://wiki.ros.org/Bags/Format/2.0), one chunk at a time:
 
-Bags this reader does not handle itself (compressed or encrypted chunks, other versions)
-are read through rosbag's API instead; unreadable or unindexed files raise
-bag_io.CourseBagError with rosbag's reason.
+- ``open_raw_bag(path)`` reads the index at the end of the file (connection and chunk-info
+  records) and each chunk's record header; ``messages(topics)`` then reads a chunk, with
+  the index records that follow it, only when its messages are due, so memory holds the
+  chunks whose time spans overlap the current message (one, in a recording), never the
+  file. Messages come in bag-time order, as rosbag play and rosbag's read_messages give
+  them; at equal times in file order. A chunk with none of the wanted connections is not
+  read at all.
+- ``BagWriter`` writes messages as they come, in any time order: a chunk is written when
+  it reaches the threshold, with its index records (each connection's entries sorted by
+  time, as rosbag's writer keeps them), and the connection and chunk-info records at the
+  end.
+
+Bags this reader does not parse itself (compressed or encrypted chunks, other versions)
+are read through rosbag's API instead, by the same interface; unreadable or unindexed
+files raise CourseBagError with rosbag's reason, in one line.
 """
 
+import bisect
+import collections
+import heapq
+import os
 import struct
 from dataclasses import dataclass
-
-from .bag_io import CourseBagError, open_bag
 
 MAGIC = b'#ROSBAG V2.0\n'
 FILE_HEADER_LENGTH = 4096  # the file header record's padded header + data length
 CHUNK_THRESHOLD = 768 * 1024  # bytes of records per chunk, rosbag's default
-PROGRESS_EVERY = 5000  # messages between progress calls
+READ_PROGRESS_EVERY = 500  # messages between progress calls of rosbag's reader
+WRITE_PROGRESS_EVERY = 5000  # messages between progress calls while writing
 
 OP_MSG_DATA = 0x02
 OP_FILE_HEADER = 0x03
@@ -31,11 +45,33 @@ OP_CHUNK_INFO = 0x06
 OP_CONNECTION = 0x07
 
 _UINT32 = struct.Struct('<I')
+_UINT64 = struct.Struct('<Q')
 _TIME = struct.Struct('<II')
 _TIME_AND_LENGTH = struct.Struct('<III')
 _PAIR = struct.Struct('<II')
-_OP_MSG_DATA_BYTE = bytes([OP_MSG_DATA])
-_OP_CONNECTION_BYTE = bytes([OP_CONNECTION])  # chunk info: connection id, message count
+_INDEX_ENTRY = struct.Struct('<III')  # secs, nsecs, offset in the chunk
+_NS = 1000000000
+
+
+class CourseBagError(ValueError):
+    """A bag that cannot be read or used as a course bag; the message says why in one line.
+    (Also project1.bag_io.CourseBagError: the same class.)"""
+
+
+def open_bag(path):
+    """rosbag.Bag opened for reading; CourseBagError saying in one line why it cannot be."""
+    import rosbag  # a tenth of a second at start-up: only for the bags that need it
+    try:
+        return rosbag.Bag(str(path), 'r')
+    except rosbag.ROSBagUnindexedException:
+        raise CourseBagError('%s: the bag is not indexed (run: rosbag reindex %s)'
+                             % (path, path))
+    except (rosbag.ROSBagException, rosbag.ROSBagFormatException) as error:
+        raise CourseBagError('%s: not a readable bag (%s)' % (path, error))
+    except UnicodeDecodeError:  # rosbag decodes the first line as its version text
+        raise CourseBagError('%s: not a readable bag (no rosbag version line)' % path)
+    except OSError as error:
+        raise CourseBagError('cannot open bag %s: %s' % (path, error.strerror or error))
 
 
 @dataclass
@@ -55,18 +91,30 @@ class Connection:
 class RawMessage:
     """A serialised message and its bag time (secs, nsecs) on a connection."""
 
+    __slots__ = ('connection', 'secs', 'nsecs', 'data')  # a bag's worth of them, at times
     connection: Connection
     secs: int
     nsecs: int
-    data: bytes  # or a memoryview of the chunk it was read from
+    data: bytes  # (a bytes-like object: a writer takes a memoryview too)
 
     @property
     def time_ns(self):
-        return self.secs * 1000000000 + self.nsecs
+        return self.secs * _NS + self.nsecs
 
 
 class _FastPathUnavailable(Exception):
     """The file is not the plain kind this reader parses itself: use rosbag's reader."""
+
+
+@dataclass
+class _Chunk:
+    position: int       # of the chunk record in the file
+    start_ns: int       # earliest and latest bag time of its messages (chunk info)
+    end_ns: int
+    counts: dict        # connection id -> messages
+    data_start: int = 0  # the chunk's records, uncompressed
+    data_end: int = 0
+    records_end: int = 0  # end of the index records that follow the chunk
 
 
 def _parse_fields(buf, start, end):
@@ -91,110 +139,326 @@ def _record_at(buf, position):
     fields = _parse_fields(buf, header_start, header_start + header_length)
     (data_length,) = unpack(buf, header_start + header_length)
     data_start = header_start + header_length + 4
+    if data_start + data_length > len(buf):
+        raise ValueError('record beyond the end of its block')
     return fields, data_start, data_start + data_length
 
 
-def _read_plain(path, progress):
-    """Connections and messages (file order) of an uncompressed, unencrypted v2.0 bag."""
-    try:
-        with open(path, 'rb') as stream:
-            content = stream.read()
-    except OSError:
-        raise _FastPathUnavailable()  # rosbag's open says why, in its words
-    buf = memoryview(content)
-    if bytes(buf[:len(MAGIC)]) != MAGIC:
-        raise _FastPathUnavailable()
-    try:
-        fields, _, position = _record_at(buf, len(MAGIC))
-        if bytes(fields.get(b'op', b'')) != bytes([OP_FILE_HEADER]) \
+def _read_record_header(stream):
+    """(header fields, data length) of the record at the stream's position; the stream is
+    left at the record's data."""
+    (length,) = _UINT32.unpack(stream.read(4))
+    header = memoryview(stream.read(length))
+    if len(header) != length:
+        raise ValueError('record header cut short')
+    fields = _parse_fields(header, 0, length)
+    (data_length,) = _UINT32.unpack(stream.read(4))
+    return fields, data_length
+
+
+def _op(fields):
+    return bytes(fields[b'op'])[0]
+
+
+def _uint32(value):
+    return _UINT32.unpack(value)[0]
+
+
+def _time_ns(value):
+    secs, nsecs = _TIME.unpack(value)
+    return secs * _NS + nsecs
+
+
+class RawBagReader:
+    """An indexed, uncompressed v2.0 bag read chunk by chunk (see the module's docstring).
+
+    ``connections``: the connections that have messages; ``messages(topics)`` is an
+    iterator of RawMessage in bag-time order. Use as a context manager, or ``close()``."""
+
+    def __init__(self, path):
+        self.path = str(path)
+        try:
+            self._file = open(path, 'rb')
+        except OSError:
+            raise _FastPathUnavailable()  # rosbag's open says why, in its words
+        try:
+            self._read_index()
+        except (struct.error, KeyError, ValueError, IndexError):
+            self._file.close()
+            raise _FastPathUnavailable()  # damaged: rosbag's reader reports how
+        except _FastPathUnavailable:
+            self._file.close()
+            raise
+
+    def _read_index(self):
+        stream = self._file
+        if stream.read(len(MAGIC)) != MAGIC:
+            raise _FastPathUnavailable()
+        fields, _ = _read_record_header(stream)
+        if _op(fields) != OP_FILE_HEADER \
                 or bytes(fields.get(b'encryptor', b'')) not in (b'', b'rosbag/NoEncryptor'):
             raise _FastPathUnavailable()
-        (index_position,) = struct.unpack('<Q', fields[b'index_pos'])
-        if index_position == 0 or index_position > len(buf):
-            raise _FastPathUnavailable()  # unindexed or cut short: rosbag reports it
-        connections = {}
-        messages = []
-        if progress:
-            progress(0, index_position)
-        while position < index_position:
-            fields, start, end = _record_at(buf, position)
-            if bytes(fields[b'op']) == bytes([OP_CHUNK]):
-                if bytes(fields[b'compression']) != b'none':
+        (index_position,) = _UINT64.unpack(fields[b'index_pos'])
+        chunk_count = _uint32(fields[b'chunk_count'])
+        size = os.fstat(stream.fileno()).st_size
+        if index_position == 0 or index_position > size:
+            raise _FastPathUnavailable()  # unindexed or cut short: rosbag says which
+        stream.seek(index_position)
+        index = memoryview(stream.read())
+        connections, chunks = {}, []
+        position = 0
+        while position < len(index):
+            fields, start, end = _record_at(index, position)
+            op = _op(fields)
+            if op == OP_CONNECTION:
+                header = {name: bytes(value) for name, value in
+                          _parse_fields(index, start, end).items()}
+                connections[_uint32(fields[b'conn'])] = Connection(
+                    bytes(fields[b'topic']).decode(), header)
+            elif op == OP_CHUNK_INFO:
+                if _uint32(fields[b'ver']) != 1:
                     raise _FastPathUnavailable()
-                _read_chunk(buf, start, end, connections, messages)
-                if progress:
-                    progress(end, index_position)
+                counts = dict(_PAIR.iter_unpack(index[start:end]))
+                if len(counts) != _uint32(fields[b'count']):
+                    raise ValueError('chunk info count')
+                chunks.append(_Chunk(_UINT64.unpack(fields[b'chunk_pos'])[0],
+                                     _time_ns(fields[b'start_time']),
+                                     _time_ns(fields[b'end_time']), counts))
             position = end
+        if len(chunks) != chunk_count:
+            raise _FastPathUnavailable()
+        chunks.sort(key=lambda chunk: chunk.position)
+        for k, chunk in enumerate(chunks):
+            stream.seek(chunk.position)
+            fields, length = _read_record_header(stream)
+            if _op(fields) != OP_CHUNK:
+                raise ValueError('no chunk record at a chunk position')
+            if bytes(fields[b'compression']) != b'none':
+                raise _FastPathUnavailable()
+            chunk.data_start = stream.tell()
+            chunk.data_end = chunk.data_start + length
+            chunk.records_end = chunks[k + 1].position if k + 1 < len(chunks) \
+                else index_position
+            if chunk.data_end > chunk.records_end:
+                raise ValueError('chunk overruns the next one')
+        messages = collections.Counter()
+        for chunk in chunks:
+            messages.update(chunk.counts)
+        self._connections = {cid: connection for cid, connection in connections.items()
+                             if messages[cid]}  # rosbag, too, drops connections without
+        self._counts = messages
+        self._chunks = chunks
+
+    @property
+    def connections(self):
+        return list(self._connections.values())
+
+    def topic_types(self):
+        """{topic: message type name} of the bag's connections."""
+        return {c.topic: c.datatype for c in self._connections.values()}
+
+    def _wanted(self, topics):
+        return {cid for cid, connection in self._connections.items()
+                if topics is None or connection.topic in topics}
+
+    def message_count(self, topics=None):
+        return sum(self._counts[cid] for cid in self._wanted(topics))
+
+    def messages(self, topics=None, progress=None):
+        """RawMessages of ``topics`` (all when None) in bag-time order, at equal times in
+        file order. ``progress``: an optional callable(done, total) in bytes of the chunks
+        to read, called as each chunk is done. CourseBagError when a chunk turns out
+        damaged."""
+        wanted = self._wanted(topics)
+        chunks = [chunk for chunk in self._chunks
+                  if any(cid in wanted for cid in chunk.counts)]
+        return self._merged(chunks, wanted, progress)
+
+    def _merged(self, chunks, wanted, progress):
+        """The chunks' messages merged by (time, file position): a chunk is read when the
+        earliest message not yet given is not earlier than its start time."""
+        pending = collections.deque(sorted(chunks, key=lambda c: (c.start_ns, c.position)))
+        sizes = {chunk.position: chunk.records_end - chunk.position for chunk in chunks}
+        total, done = sum(sizes.values()), 0
         if progress:
-            progress(index_position, index_position)
-    except (struct.error, KeyError, ValueError, IndexError):
-        raise _FastPathUnavailable()  # damaged: rosbag's reader reports how
-    return list(connections.values()), messages
+            progress(0, total)
+        heap = []  # (time of the chunk's next message, chunk position, its index, times, messages)
+        while heap or pending:
+            if pending and (not heap or pending[0].start_ns <= heap[0][0]):
+                chunk = pending.popleft()
+                times, messages = self._load(chunk, wanted)
+                if times:
+                    heapq.heappush(heap, (times[0], chunk.position, 0, times, messages))
+                continue
+            if len(heap) == 1:
+                # One chunk open (a recording's usual case): what comes before the next
+                # chunk's start needs no comparisons.
+                _, position, i, times, messages = heap[0]
+                j = bisect.bisect_left(times, pending[0].start_ns, i) if pending \
+                    else len(times)
+                yield from messages[i:j]
+                if j < len(times):
+                    heap[0] = (times[j], position, j, times, messages)
+                    continue
+                heap.pop()
+            else:
+                _, position, i, times, messages = heap[0]
+                yield messages[i]
+                i += 1
+                if i < len(times):
+                    heapq.heapreplace(heap, (times[i], position, i, times, messages))
+                    continue
+                heapq.heappop(heap)
+            done += sizes[position]  # the chunk's last message is out
+            if progress:
+                progress(done, total)
+        if progress and done < total:
+            progress(total, total)
+
+    def _load(self, chunk, wanted):
+        """(bag times, RawMessages) of the wanted connections' messages in a chunk, in
+        (time, offset) order, found through the index records after it."""
+        try:
+            self._file.seek(chunk.data_start)
+            block = self._file.read(chunk.records_end - chunk.data_start)
+            if len(block) != chunk.records_end - chunk.data_start:
+                raise ValueError('the file ends inside a chunk')
+            view = memoryview(block)
+            data_length = chunk.data_end - chunk.data_start
+            entries = []
+            position = data_length
+            for _ in chunk.counts:
+                fields, start, end = _record_at(view, position)
+                if _op(fields) != OP_INDEX_DATA or _uint32(fields[b'ver']) != 1:
+                    raise ValueError('expected an index data record after a chunk')
+                cid = _uint32(fields[b'conn'])
+                if cid in wanted:
+                    count = len(entries)
+                    entries += [(secs * _NS + nsecs, offset, cid, secs, nsecs) for secs, nsecs,
+                                offset in _INDEX_ENTRY.iter_unpack(view[start:end])]
+                    if len(entries) - count != chunk.counts.get(cid):
+                        raise ValueError('index and chunk info disagree on connection %d'
+                                         % cid)
+                position = end
+            entries.sort()
+            unpack = _UINT32.unpack_from
+            connections = self._connections
+            times, messages = [], []
+            for time_ns, offset, cid, secs, nsecs in entries:
+                (header_length,) = unpack(block, offset)
+                data_start = offset + header_length + 8
+                (length,) = unpack(block, data_start - 4)
+                if data_start + length > data_length:
+                    raise ValueError('a message record overruns its chunk')
+                times.append(time_ns)
+                # a copy, smaller than a memoryview's object for messages of this size, and
+                # the chunk's block is freed as soon as its messages are made
+                messages.append(RawMessage(connections[cid], secs, nsecs,
+                                           block[data_start:data_start + length]))
+        except (struct.error, KeyError, ValueError, IndexError) as error:
+            raise CourseBagError('%s: the bag is damaged (chunk at byte %d: %s)'
+                                 % (self.path, chunk.position, error))
+        return times, messages
+
+    def close(self):
+        self._file.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
 
 
-def _read_chunk(buf, start, end, connections, messages):
-    """Appends the chunk's messages; record headers are parsed inline (the hot loop)."""
-    chunk = bytes(buf[start:end])  # header fields as bytes slices, data as views
-    view = memoryview(chunk)
-    unpack_uint32 = _UINT32.unpack_from
-    append = messages.append
-    offset, size = 0, len(chunk)
-    while offset < size:
-        (header_length,) = unpack_uint32(chunk, offset)
-        field_start = offset + 4
-        header_end = field_start + header_length
-        fields = {}
-        while field_start < header_end:
-            (length,) = unpack_uint32(chunk, field_start)
-            field_start += 4
-            separator = chunk.index(b'=', field_start)
-            fields[chunk[field_start:separator]] = chunk[separator + 1:field_start + length]
-            field_start += length
-        (data_length,) = unpack_uint32(chunk, header_end)
-        data_start = header_end + 4
-        offset = data_start + data_length
-        op = fields[b'op']
-        if op == _OP_MSG_DATA_BYTE:
-            secs, nsecs = _TIME.unpack(fields[b'time'])
-            append(RawMessage(connections[_UINT32.unpack(fields[b'conn'])[0]], secs, nsecs,
-                              view[data_start:offset]))
-        elif op == _OP_CONNECTION_BYTE:
-            header = {name: bytes(value) for name, value in
-                      _parse_fields(view, data_start, offset).items()}
-            connections[_UINT32.unpack(fields[b'conn'])[0]] = Connection(
-                fields[b'topic'].decode(), header)
+def _with_progress(messages, total, progress):
+    """``messages`` with progress(done, total) counted in messages."""
+    if not progress:
+        yield from messages
+        return
+    progress(0, total)
+    done = 0
+    for message in messages:
+        yield message
+        done += 1
+        if done % READ_PROGRESS_EVERY == 0:
+            progress(done, total)
+    progress(total, total)
 
 
-def _read_with_rosbag(path):
-    connections = {}
-    messages = []
-    with open_bag(path) as bag:
-        for topic, raw, time, header in bag.read_messages(raw=True,
-                                                           return_connection_header=True):
-            key = (topic, raw[2])
-            connection = connections.get(key)
-            if connection is None:
-                connection = connections[key] = Connection(
-                    topic, {name.encode(): value.encode() if isinstance(value, str) else value
-                            for name, value in header.items()})
-            messages.append(RawMessage(connection, time.secs, time.nsecs, raw[1]))
-    return list(connections.values()), messages
+class RosbagReader:
+    """RawBagReader's interface over rosbag's Python API, for the bags that the plain
+    reader leaves to it (compressed, encrypted, other versions)."""
+
+    def __init__(self, path):
+        self.path = str(path)
+        self._bag = open_bag(path)
+        # rosbag keeps its connections (id -> topic and header) in _connections (1.x);
+        # the raw reading returns the header dict of each message's connection.
+        self._by_header = {}
+        for info in self._bag._connections.values():
+            self._connection(info.topic, info.header)
+
+    def _connection(self, topic, header):
+        connection = self._by_header.get(id(header))
+        if connection is None:
+            connection = self._by_header[id(header)] = Connection(topic, {
+                name.encode(): value.encode() if isinstance(value, str) else value
+                for name, value in header.items()})
+        return connection
+
+    @property
+    def connections(self):
+        return list(self._by_header.values())
+
+    def topic_types(self):
+        topics = self._bag.get_type_and_topic_info().topics
+        return {name: info.msg_type for name, info in topics.items()}
+
+    def message_count(self, topics=None):
+        return self._bag.get_message_count(topic_filters=topics)
+
+    def messages(self, topics=None, progress=None):
+        """As RawBagReader's, ``progress`` counted in messages (rosbag tells no bytes)."""
+        return _with_progress(self._read(topics), self.message_count(topics), progress)
+
+    def _read(self, topics):
+        import rosbag
+        try:
+            for topic, raw, time, header in self._bag.read_messages(
+                    topics=topics, raw=True, return_connection_header=True):
+                yield RawMessage(self._connection(topic, header), time.secs, time.nsecs,
+                                 raw[1])
+        except (rosbag.ROSBagException, rosbag.ROSBagFormatException) as error:
+            raise CourseBagError('%s: the bag is damaged (%s)' % (self.path, error))
+
+    def close(self):
+        self._bag.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+def open_raw_bag(path, rosbag_api=False):
+    """A RawBagReader of ``path``, or a RosbagReader when the bag is of a kind the plain
+    reader does not parse (or ``rosbag_api``: for comparisons); CourseBagError in one
+    line when rosbag cannot read it either."""
+    if not rosbag_api:
+        try:
+            return RawBagReader(path)
+        except _FastPathUnavailable:
+            pass
+    return RosbagReader(path)
 
 
 def read_bag(path, progress=None):
-    """(connections, messages sorted by bag time, stable) of a whole bag; CourseBagError.
+    """(connections, messages in bag-time order) of a whole bag, in memory; CourseBagError.
 
     ``progress`` is an optional callable(done, total) called after each chunk (bytes)."""
-    try:
-        connections, messages = _read_plain(path, progress)
-    except _FastPathUnavailable:
-        import rosbag  # only for the bags the plain reader leaves to it
-        try:
-            connections, messages = _read_with_rosbag(path)
-        except (rosbag.ROSBagException, rosbag.ROSBagFormatException) as error:
-            raise CourseBagError('%s: the bag is damaged (%s)' % (path, error))
-    messages.sort(key=RawMessage.time_ns.fget)
-    return connections, messages
+    with open_raw_bag(path) as bag:
+        return bag.connections, list(bag.messages(progress=progress))
 
 
 # --- writing --------------------------------------------------------------------------------
@@ -212,79 +476,141 @@ def _record(fields, data):
     return _header(fields) + _UINT32.pack(len(data)) + data
 
 
-def _time(secs, nsecs):
-    return _TIME.pack(secs, nsecs)
+def _time(time_ns):
+    return _TIME.pack(time_ns // _NS, time_ns % _NS)
+
+
+class BagWriter:
+    """Writes RawMessages as they come, in any time order, to an indexed v2.0 bag.
+
+    Memory holds one chunk. Use as a context manager (or call ``close()``): the index goes
+    at the end when it closes; left by an exception, the file stays unindexed (``rosbag
+    reindex`` can recover what was written). OSError when the file cannot be written."""
+
+    def __init__(self, path, chunk_threshold=CHUNK_THRESHOLD):
+        self.path = str(path)
+        self.chunk_threshold = chunk_threshold
+        self.count = 0
+        self._ids = {}           # id(Connection) -> connection id in this bag
+        self._connections = []   # in id order
+        self._chunk_infos = []   # (chunk position, start ns, end ns, {connection id: count})
+        self._prefixes = {}      # connection id -> its message records' first bytes
+        self._out = open(path, 'wb')
+        self._out.write(MAGIC)
+        self._out.write(_file_header(0, 0, 0))  # index_pos 0 (unindexed) until closed
+        self._new_chunk()
+
+    def _new_chunk(self):
+        self._chunk = bytearray()
+        self._indexes = {}  # connection id -> [(secs, nsecs, offset)] of this chunk
+        self._sorted = True  # whether every connection's entries came in time order
+        self._start = self._end = None
+
+    def write(self, message):
+        connection_id = self._ids.get(id(message.connection))
+        chunk = self._chunk
+        if connection_id is None:
+            connection_id = self._ids[id(message.connection)] = len(self._connections)
+            self._connections.append(message.connection)
+            chunk += _connection_record(connection_id, message.connection)
+        secs, nsecs = message.secs, message.nsecs
+        entries = self._indexes.get(connection_id)
+        if entries is None:
+            entries = self._indexes[connection_id] = []
+        elif (secs, nsecs) < entries[-1][:2]:
+            self._sorted = False
+        entries.append((secs, nsecs, len(chunk)))
+        time_ns = secs * _NS + nsecs
+        if self._start is None:
+            self._start = self._end = time_ns
+        elif time_ns < self._start:
+            self._start = time_ns
+        elif time_ns > self._end:
+            self._end = time_ns
+        prefix = self._prefixes.get(connection_id)
+        if prefix is None:
+            prefix = self._prefixes[connection_id] = _message_prefix(connection_id)
+        chunk += prefix
+        chunk += _TIME_AND_LENGTH.pack(secs, nsecs, len(message.data))
+        chunk += message.data
+        self.count += 1
+        if len(chunk) >= self.chunk_threshold:
+            self._write_chunk()
+
+    def _write_chunk(self):
+        """Writes the chunk and its index records; remembers its chunk-info entry."""
+        out = self._out
+        position = out.tell()
+        chunk = self._chunk
+        out.write(_record([(b'op', bytes([OP_CHUNK])), (b'compression', b'none'),
+                           (b'size', _UINT32.pack(len(chunk)))], bytes(chunk)))
+        counts = {}
+        pack = _INDEX_ENTRY.pack
+        for connection_id, entries in self._indexes.items():
+            if not self._sorted:
+                entries.sort(key=lambda entry: entry[:2])  # stable: equal times keep order
+            counts[connection_id] = len(entries)
+            out.write(_record([(b'op', bytes([OP_INDEX_DATA])), (b'ver', _UINT32.pack(1)),
+                               (b'conn', _UINT32.pack(connection_id)),
+                               (b'count', _UINT32.pack(len(entries)))],
+                              b''.join([pack(*entry) for entry in entries])))
+        self._chunk_infos.append((position, self._start, self._end, counts))
+        self._new_chunk()
+
+    def close(self):
+        """Writes the last chunk, the connection and chunk-info records, the file header."""
+        if self._out.closed:
+            return
+        try:
+            if self._chunk:
+                self._write_chunk()
+            out = self._out
+            index_position = out.tell()
+            for connection_id, connection in enumerate(self._connections):
+                out.write(_connection_record(connection_id, connection))
+            for position, start, end, counts in self._chunk_infos:
+                out.write(_record(
+                    [(b'op', bytes([OP_CHUNK_INFO])), (b'ver', _UINT32.pack(1)),
+                     (b'chunk_pos', _UINT64.pack(position)), (b'start_time', _time(start)),
+                     (b'end_time', _time(end)), (b'count', _UINT32.pack(len(counts)))],
+                    b''.join(_PAIR.pack(cid, count) for cid, count in counts.items())))
+            out.seek(len(MAGIC))
+            out.write(_file_header(index_position, len(self._connections),
+                                   len(self._chunk_infos)))
+        finally:
+            self._out.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, exc_type, *exc):
+        if exc_type is None:
+            self.close()
+        else:
+            self._out.close()
 
 
 def write_bag(path, messages, chunk_threshold=CHUNK_THRESHOLD, progress=None):
-    """Writes RawMessages, which must be sorted by time, as an indexed v2.0 bag.
-
-    ``progress`` is an optional callable(done, total) called every few thousand messages.
-    """
-    ids = {}           # id(Connection) -> connection id in this bag
-    connections = []   # in id order
-    chunk_infos = []   # (chunk position, start, end, {connection id: count})
-    with open(path, 'wb') as out:
-        out.write(MAGIC)
-        out.write(b'\0' * (8 + FILE_HEADER_LENGTH))  # the file header record, written last
-        chunk = bytearray()
-        indexes = {}  # connection id -> index entries (secs, nsecs, offset) of this chunk
-        first = None
-        total = len(messages)
-        if progress:
-            progress(0, total)
-        for done, message in enumerate(messages, 1):
-            if progress and done % PROGRESS_EVERY == 0:
-                progress(done, total)
-            connection_id = ids.get(id(message.connection))
-            if connection_id is None:
-                connection_id = ids[id(message.connection)] = len(connections)
-                connections.append(message.connection)
-                chunk += _connection_record(connection_id, message.connection)
-            entries = indexes.get(connection_id)
-            if entries is None:
-                entries = indexes[connection_id] = []
-            entries.append(_TIME.pack(message.secs, message.nsecs)
-                           + _UINT32.pack(len(chunk)))
-            if first is None:
-                first = (message.secs, message.nsecs)
-            chunk += _message_prefix(connection_id)
-            chunk += _TIME_AND_LENGTH.pack(message.secs, message.nsecs, len(message.data))
-            chunk += message.data
-            if len(chunk) >= chunk_threshold:
-                chunk_infos.append(_write_chunk(out, chunk, indexes, first,
-                                                (message.secs, message.nsecs)))
-                chunk, indexes, first = bytearray(), {}, None
-        if chunk:
-            chunk_infos.append(_write_chunk(out, chunk, indexes, first,
-                                            (message.secs, message.nsecs)))
-        index_position = out.tell()
-        for connection_id, connection in enumerate(connections):
-            out.write(_connection_record(connection_id, connection))
-        for position, start, end, counts in chunk_infos:
-            out.write(_record(
-                [(b'op', bytes([OP_CHUNK_INFO])), (b'ver', _UINT32.pack(1)),
-                 (b'chunk_pos', struct.pack('<Q', position)), (b'start_time', _time(*start)),
-                 (b'end_time', _time(*end)), (b'count', _UINT32.pack(len(counts)))],
-                b''.join(_PAIR.pack(cid, count) for cid, count in counts.items())))
-        out.seek(len(MAGIC))
-        out.write(_file_header(index_position, len(connections), len(chunk_infos)))
+    """Writes RawMessages (any time order; a recording's order keeps chunks apart) as an
+    indexed v2.0 bag. ``progress`` is an optional callable(done, total) called every few
+    thousand messages."""
+    total = len(messages) if hasattr(messages, '__len__') else None
     if progress:
-        progress(total, total)
-
-
-_MESSAGE_PREFIXES = {}
+        progress(0, total)
+    with BagWriter(path, chunk_threshold) as writer:
+        for done, message in enumerate(messages, 1):
+            writer.write(message)
+            if progress and done % WRITE_PROGRESS_EVERY == 0:
+                progress(done, total)
+    if progress:
+        progress(writer.count, writer.count)
 
 
 def _message_prefix(connection_id):
     """A message data record up to its time: header length, op and conn fields, 'time='."""
-    prefix = _MESSAGE_PREFIXES.get(connection_id)
-    if prefix is None:
-        fields = _field(b'op', bytes([OP_MSG_DATA])) + _field(b'conn', _UINT32.pack(connection_id))
-        header_length = len(fields) + 4 + len(b'time=') + 8
-        prefix = _MESSAGE_PREFIXES[connection_id] = (
-            _UINT32.pack(header_length) + fields + _UINT32.pack(len(b'time=') + 8) + b'time=')
-    return prefix
+    fields = _field(b'op', bytes([OP_MSG_DATA])) + _field(b'conn', _UINT32.pack(connection_id))
+    header_length = len(fields) + 4 + len(b'time=') + 8
+    return _UINT32.pack(header_length) + fields + _UINT32.pack(len(b'time=') + 8) + b'time='
 
 
 def _connection_record(connection_id, connection):
@@ -293,22 +619,8 @@ def _connection_record(connection_id, connection):
                    b''.join(_field(name, value) for name, value in connection.header.items()))
 
 
-def _write_chunk(out, chunk, indexes, start, end):
-    """Writes a chunk and its index records; its chunk-info entry."""
-    position = out.tell()
-    out.write(_record([(b'op', bytes([OP_CHUNK])), (b'compression', b'none'),
-                       (b'size', _UINT32.pack(len(chunk)))], bytes(chunk)))
-    counts = {}
-    for connection_id, entries in indexes.items():
-        counts[connection_id] = len(entries)
-        out.write(_record([(b'op', bytes([OP_INDEX_DATA])), (b'ver', _UINT32.pack(1)),
-                           (b'conn', _UINT32.pack(connection_id)),
-                           (b'count', _UINT32.pack(len(entries)))], b''.join(entries)))
-    return position, start, end, counts
-
-
 def _file_header(index_position, connection_count, chunk_count):
-    fields = [(b'op', bytes([OP_FILE_HEADER])), (b'index_pos', struct.pack('<Q', index_position)),
+    fields = [(b'op', bytes([OP_FILE_HEADER])), (b'index_pos', _UINT64.pack(index_position)),
               (b'conn_count', _UINT32.pack(connection_count)),
               (b'chunk_count', _UINT32.pack(chunk_count))]
     header = _header(fields)

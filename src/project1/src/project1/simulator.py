@@ -17,11 +17,12 @@ import os
 from dataclasses import dataclass, field, replace
 
 import numpy as np
+import yaml
 
 from .frames import GroundTruthExtrinsics
 from .integration import exact_step, wrap_angle
 from .kinematics import MecanumKinematics, RobotGeometry
-from .params_file import load_params_file, write_params_file
+from .params_file import SIMULATION_SECTION, load_params_file, write_params_file
 
 TRAJECTORIES = ('line', 'rotate', 'freestyle')
 
@@ -254,7 +255,8 @@ class _TrueMotion:
 
 
 def _wheel_times(config, rng):
-    # The course bags' intervals: 17.9-23 ms around 20.4 ms, std 0.4 ms (SPEC allows 17-41 ms).
+    # The course bags' intervals: 17.7-23 ms around 20.4 ms, std 0.4 ms; the rare late ones
+    # (up to 40 ms) are there so that odometry and calibration also meet longer steps.
     period = 1.0 / config.wheel_rate
     shortest = 0.86 * period
     count = int(config.duration / shortest) + 1
@@ -332,6 +334,22 @@ def simulate(config=SimulationConfig()):
         gt_orientation=_quaternions(tilt[0], tilt[1], yaw), gt_yaw=yaw, gt_true_pose=gt_pose)
 
 
+def write_true_params(path, config, bag_name):
+    """The true-parameters file of a simulated bag: the params file of its robot and marker,
+    and under ``simulation:`` the yaw per metre its wheels did not show, which no robot
+    parameter expresses (the params-file readers skip that section)."""
+    write_params_file(path, config.geometry, config.extrinsics,
+                      comment='true parameters of the simulated bag %s\n'
+                              '(trajectory %s, seed %d, duration %g s)'
+                              % (bag_name, config.trajectory, config.seed, config.duration))
+    forward, left = config.unseen_yaw_per_metre
+    with open(path, 'a') as stream:
+        stream.write('# yaw (rad) per metre forward and per metre left the wheels do not show\n')
+        yaml.safe_dump({SIMULATION_SECTION: {'unseen_yaw_per_metre_forward': float(forward),
+                                             'unseen_yaw_per_metre_left': float(left)}},
+                       stream, default_flow_style=False, sort_keys=False)
+
+
 def true_params_path(bag_path):
     """OUT.true.yaml beside OUT.bag."""
     root, extension = os.path.splitext(bag_path)
@@ -396,11 +414,7 @@ def main(argv=None):
         recording = simulate(config)
         write_course_bag(args.out, recording, progress=ProgressLine('writing ' + args.out))
         params_path = true_params_path(args.out)
-        write_params_file(params_path, config.geometry, config.extrinsics,
-                          comment='true parameters of the simulated bag %s\n'
-                                  '(trajectory %s, seed %d, duration %g s)'
-                                  % (os.path.basename(args.out), config.trajectory,
-                                     config.seed, config.duration))
+        write_true_params(params_path, config, os.path.basename(args.out))
     except (ValueError, OSError) as error:  # ParamsFileError, CourseBagError are ValueErrors
         parser.exit(2, 'simulate_bag: error: %s\n' % error)
     print('wrote %s: %s trajectory, seed %d, %.1f s, %d wheel messages, %d poses; '

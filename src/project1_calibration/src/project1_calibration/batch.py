@@ -1,7 +1,7 @@
 """The batch calibrator: robot parameters and ground-truth extrinsics from bags (no ROS).
 
-After SPEC section 4 (from ticks and ground truth only r/N and l+w are
-identifiable; N is separable only through the rad/min field):
+From ticks and ground truth only r/N and l+w are identifiable; N is separable only through
+the rad/min field (docs/robot_and_data.md, What the data determine). Hence:
 
 1. N from encoder ticks against the rad/min field, over all wheels and bags: tick counts
    and rpm integrals over windows of ``CPR_WINDOW`` seconds, a ratio of sums after a
@@ -14,17 +14,16 @@ identifiable; N is separable only through the rad/min field):
    a. the ground-truth extrinsics (marker x, y in base_link, yaw offset, time offset) over
       windows of ``WINDOW`` seconds: there they show directly (the direction of motion
       against the marker's yaw, the lever arm in turns, the timing of every start and
-      stop), and no drift builds up that they could absorb. Fitted over whole bags they
-      absorb it: a 0.3 s clock offset on bag2 alone, a yaw offset 0.03 rad off.
+      stop), and no drift builds up that they could absorb (fitted over whole bags, they
+      absorb it: docs/benchmarks.md, History).
    b. r (N fixed at its estimate) and l+w, the extrinsics fixed, over windows of
       ``SCALE_WINDOW`` seconds starting every ``SCALE_WINDOW_STEP`` seconds (so that every
       turn is seen whole, whatever the cut): a window's distances show r and its turns
       l+w, while the yaw the wheels do not see (the real robot turns by ~0.02 rad per metre
       sideways) has no time to bend the path. Over whole bags r and l+w absorb that bending
-      and depend on the bag: r 0.0688 m from bag1 alone, 0.0677 m from bag2, against
-      0.0672 / 0.0674 m from their windows. The windows agree with three local
-      measurements of the same bags: rest-to-rest distances of bag1 (r 0.0674 m), the
-      heading change across bag2's turns and the per-step running estimators (l+w 0.361 m).
+      and depend on the bag; over windows they agree between the bags and with three local
+      measurements of the same bags: rest-to-rest distances of bag1, the heading change
+      across bag2's turns and the per-step running estimators (README, Calibration).
 
 Parameters the data cannot determine (too little translation or rotation, no rad/min
 field, no ground truth) are held at their nominal (or given) values, with the reason.
@@ -213,7 +212,9 @@ def estimate_encoder_cpr(courses):
     counted, integral, duration = (np.concatenate(parts) for parts in
                                    zip(*(_window_sums(course, lag) for course in courses)))
     finite = np.isfinite(integral)
-    moving = finite & (np.abs(integral) >= CPR_MIN_RPM * duration)
+    # Compared where finite only: a comparison with NaN warns under older numpy (1.17).
+    moving = np.zeros(len(integral), bool)
+    moving[finite] = np.abs(integral[finite]) >= CPR_MIN_RPM * duration[finite]
     if np.count_nonzero(moving) < MIN_CPR_WINDOWS:
         if not finite.any():
             return None, 'the wheel messages have no velocity (rad/min) field'

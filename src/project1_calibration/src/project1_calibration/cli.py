@@ -1,22 +1,22 @@
-"""The offline commands (no master): ``calibrate`` and ``evaluate``.
+"""The offline command (no master) ``calibrate``.
 
     rosrun project1_calibration calibrate BAG [BAG ...] --output params.yaml [--plot DIR]
-    rosrun project1_calibration evaluate BAG --params params.yaml [--plot DIR]
 
-Both read course bags with project1.bag_io (progress on stderr) and report the errors
-against the ground truth through project1.evaluation; ``calibrate`` fits the parameters
-(batch.calibrate) and writes them in the params-file format the odometry node loads.
+It reads course bags with project1.bag_io (progress on stderr), fits the parameters
+(batch.calibrate), reports the errors against the ground truth through project1.evaluation
+and writes the parameters in the params-file format the odometry node loads. A params file
+is checked on another bag with ``rosrun project1 evaluate BAG --params params.yaml``
+(project1.evaluate_bag), which evaluates the odometry node's own core.
 """
 
 import argparse
 import math
 import os
-import sys
 import time
 
 from project1 import evaluate_bag
 from project1.bag_io import POSE_TOPIC, WHEEL_TOPIC, CourseBagError, read_course_bag
-from project1.evaluation import EvaluationError
+from project1.evaluate_bag import METHOD_NAMES, odometry_label
 from project1.frames import GroundTruthExtrinsics
 from project1.integration import IntegrationMethod
 from project1.kinematics import RobotGeometry
@@ -24,11 +24,17 @@ from project1.params_file import ParamsFileError, load_params_file, write_params
 from project1.progress import ProgressLine
 
 from .batch import (CALIBRATED, HOLDABLE, NOMINAL, REPORT_METHODS,
-                    CalibrationError, calibrate, comparison, course_evaluations,
-                    parameter_value, prepare_course)
+                    CalibrationError, calibrate, comparison, parameter_value, prepare_course)
 
-METHOD_NAMES = {IntegrationMethod.EULER: 'Euler', IntegrationMethod.RK: 'RK',
-                IntegrationMethod.EXACT: 'Exact'}
+# What users read for the fit's internal name of l + w (l and w are split by the nominal
+# ratio): the --hold choice, and in the reports and the params file's header.
+HOLD_NAMES = {'half_size_sum': 'l+w'}
+LISTED_NAMES = {'half_size_sum': 'l+w (wheel_position_x, wheel_position_y)'}
+HOLD_CHOICES = tuple(HOLD_NAMES.get(name, name) for name in HOLDABLE)
+
+
+def _listed(name):
+    return LISTED_NAMES.get(name, name)
 
 # (estimate key, row label, unit, digits) in report order; l and w are derived from l+w.
 REPORT_ROWS = (
@@ -146,20 +152,22 @@ def _improvement_lines(table):
     return lines
 
 
-def write_plots(directory, table):
-    """Trajectory and error PNGs per bag (RK), named as the evaluate command of project1
-    names them: the paths written."""
+def write_plots(directory, table, params_name):
+    """Trajectory and error PNGs per bag (RK), named as project1's evaluate command names
+    them, the calibrated odometry labelled with ``params_name``: the paths written."""
     try:
         os.makedirs(directory, exist_ok=True)
     except OSError as error:
         raise CommandError('cannot create plot directory %s: %s'
                            % (directory, error.strerror or error))
     written = []
+    names = {NOMINAL: NOMINAL, CALIBRATED: '%s (%s)' % (CALIBRATED, params_name)}
     for bag, rows in table.items():
-        chosen = {label: evaluations[IntegrationMethod.RK] for label, evaluations in rows.items()}
+        chosen = {odometry_label(names[label], IntegrationMethod.RK):
+                  evaluations[IntegrationMethod.RK] for label, evaluations in rows.items()}
         try:
             written += evaluate_bag.write_plots(evaluate_bag.output_paths(directory, bag),
-                                                chosen, bag, what='odometry (RK)')
+                                                chosen, bag)
         except OSError as error:
             raise CommandError('cannot write plots in %s: %s'
                                % (directory, error.strerror or error))
@@ -191,8 +199,9 @@ def _calibrate_parser():
     parser.add_argument('--initial', metavar='PARAMS.yaml',
                         help='nominal values (held parameters keep them; default: the '
                              "assignment's r=0.07, l=0.2, w=0.169, N=42, T=5, no marker offset)")
-    parser.add_argument('--hold', action='append', default=[], choices=HOLDABLE,
-                        help='keep this parameter at its nominal value (repeatable)')
+    parser.add_argument('--hold', action='append', default=[], choices=HOLD_CHOICES,
+                        help='keep this parameter at its nominal value (repeatable; l+w '
+                             'holds wheel_position_x and wheel_position_y)')
     _common_arguments(parser)
     return parser
 
@@ -206,11 +215,13 @@ def calibrate_main(argv=None):
         nominal, nominal_extrinsics = _load_params(args.initial)
         courses = read_bags(args.bags, args.wheel_topic, args.pose_topic)
         read_seconds = time.monotonic() - began
-        result = calibrate(courses, nominal, nominal_extrinsics, hold=args.hold)
+        hold = [name for name in HOLDABLE if HOLD_NAMES.get(name, name) in args.hold]
+        result = calibrate(courses, nominal, nominal_extrinsics, hold=hold)
         table = comparison(result, nominal, nominal_extrinsics)
         report = calibration_report(result, table, nominal, nominal_extrinsics)
         _write_output(args.output, result)
-        plots = write_plots(args.plot, table) if args.plot else []
+        plots = write_plots(args.plot, table, os.path.basename(args.output)) \
+            if args.plot else []
     except CommandError as error:
         parser.exit(2, 'calibrate: error: %s\n' % _one_line(error))
     except CalibrationError as error:
@@ -238,7 +249,7 @@ def calibration_report(result, table, nominal, nominal_extrinsics):
             if estimate.held]
     if held:
         lines += ['', 'held at nominal (or --initial) values:']
-        lines += ['  %s: %s' % (key, source) for key, source in held]
+        lines += ['  %s: %s' % (_listed(key), source) for key, source in held]
     lines += ['', 'motion in the fit: %.2f m travelled, %.2f rad turned; 1-sigma from the '
               "fit's Jacobian, scaled for residuals correlated over %.0f ground-truth samples"
               % (result.distance, result.rotation, result.correlation_time)]
@@ -253,8 +264,8 @@ def calibration_report(result, table, nominal, nominal_extrinsics):
 
 
 def _write_output(path, result):
-    estimated = ', '.join(result.estimated)
-    held = ', '.join(name for name, e in result.estimates.items() if e.held)
+    estimated = ', '.join(_listed(name) for name in result.estimated)
+    held = ', '.join(_listed(name) for name, e in result.estimates.items() if e.held)
     try:
         write_params_file(path, result.geometry, result.extrinsics, comment=(
             'robot parameters calibrated by: rosrun project1_calibration calibrate %s\n'
@@ -262,53 +273,3 @@ def _write_output(path, result):
                                          estimated, held)))
     except OSError as error:
         raise CommandError('cannot write %s: %s' % (path, error.strerror or error))
-
-
-def _evaluate_parser():
-    parser = argparse.ArgumentParser(
-        prog='evaluate',
-        description='Odometry errors of one course bag against its ground truth with given '
-                    'parameters (and with the nominal ones, for comparison).')
-    parser.add_argument('bag', metavar='BAG')
-    parser.add_argument('--params', required=True, metavar='PARAMS.yaml',
-                        help='params file (e.g. the output of calibrate)')
-    parser.add_argument('--method', action='append', metavar='METHOD',
-                        help='euler, rk or exact (repeatable; default: euler and rk)')
-    _common_arguments(parser)
-    return parser
-
-
-def evaluate_main(argv=None):
-    parser = _evaluate_parser()
-    args = parser.parse_args(argv)
-    try:
-        methods = tuple(IntegrationMethod.parse(m) for m in args.method) if args.method \
-            else REPORT_METHODS
-    except ValueError as error:
-        parser.exit(2, 'evaluate: error: %s\n' % error)
-    try:
-        geometry, extrinsics = _load_params(args.params)
-        course, = read_bags([args.bag], args.wheel_topic, args.pose_topic)
-        if course.ground_truth is None:
-            raise CommandError('%s: no usable ground truth on %s: nothing to evaluate against'
-                               % (course.name, args.pose_topic))
-        rows = {NOMINAL: course_evaluations(course, RobotGeometry(), GroundTruthExtrinsics(),
-                                            methods),
-                os.path.basename(args.params): course_evaluations(course, geometry,
-                                                                   extrinsics, methods)}
-        plots = write_plots(args.plot, {course.name: rows}) \
-            if args.plot and IntegrationMethod.RK in methods else []
-    except (CommandError, EvaluationError) as error:
-        parser.exit(2, 'evaluate: error: %s\n' % _one_line(error))
-    lines = ['bag:', _course_line(course)]
-    lines += ['  %s: %s' % (course.name, note) for note in course.notes]
-    lines += ['', 'parameters (%s): r=%.6f l=%.5f w=%.5f N=%.4f T=%.3f; marker (%.4f, %.4f) m, '
-              'yaw offset %.4f rad, time offset %.4f s' % (
-                  args.params, *geometry.as_dict().values(), *extrinsics.as_dict().values()),
-              '']
-    print('\n'.join(lines + error_table({course.name: rows})))
-    for path in plots:
-        print('wrote %s' % path)
-    if args.plot and not plots:
-        print('no plots: they show the RK odometry; add --method rk', file=sys.stderr)
-

@@ -54,6 +54,29 @@ def describe(estimates, nominal):
     return ' | '.join(parts)
 
 
+def writable_output(name, value):
+    """``value`` as an absolute path (``~`` expanded) if a file can be written there: an
+    existing writable file, or a new one in an existing writable directory; else ConfigError
+    naming ``name``. Checked at start-up, not first found out when the estimates are saved."""
+    if not isinstance(value, str) or not value.strip():
+        raise ConfigError('%s must be a file path, got %r' % (name, value))
+    path = os.path.abspath(os.path.expanduser(value))
+    directory = os.path.dirname(path)
+    if os.path.isdir(path):
+        problem = 'a file path, not a directory'
+    elif os.path.exists(path):
+        problem = None if os.access(path, os.W_OK) else 'a writable file'
+    elif not os.path.isdir(directory):
+        problem = 'a file in an existing directory'
+    elif not os.access(directory, os.W_OK | os.X_OK):
+        problem = 'a file in a writable directory'
+    else:
+        problem = None
+    if problem:
+        raise ConfigError('%s must be %s, got %r' % (name, problem, value))
+    return path
+
+
 class CalibrationNode:
     def __init__(self):
         self._lock = threading.Lock()
@@ -69,8 +92,7 @@ class CalibrationNode:
         slop = number_param('~slop', 0.01, minimum=0)
         queue_size = number_param('~queue_size', 100, minimum=1, whole=True)
         self._print_period = number_param('~print_period', 2.0, positive=True)
-        self._output = os.path.abspath(os.path.expanduser(
-            str(rospy.get_param('~output', DEFAULT_OUTPUT))))
+        self._output = writable_output('~output', rospy.get_param('~output', DEFAULT_OUTPUT))
         self._pairs = 0
         wheels = message_filters.Subscriber('wheel_states', JointState, queue_size=None)
         poses = message_filters.Subscriber('robot/pose', PoseStamped, queue_size=None)

@@ -9,8 +9,8 @@ The original calibration node's estimators, with its formulas (seed document) do
   the turn rate (omega = r / (4 (l+w)) * (-u_fl + u_fr - u_rl + u_rr)), both as running
   least squares through the origin of the ground truth's twist against the twist
   ``MecanumKinematics`` gives for a unit robot (r = N = l+w = 1). The wheel speeds come
-  from ticks, so what the ground truth determines is r/N (SPEC section 4); r is that times
-  the running N.
+  from ticks, so what the ground truth determines is r/N (docs/robot_and_data.md, What the
+  data determine); r is that times the running N.
 - the body velocities from the ground truth are differences of two poses (the base pose
   under the marker, through the extrinsics) over at least ``min_interval`` seconds, rotated
   into the body frame at the mid heading, the yaw difference wrapped. The original's radius
@@ -30,7 +30,7 @@ from project1.frames import GroundTruthExtrinsics
 from project1.integration import wrap_angle
 from project1.kinematics import SECONDS_PER_MINUTE, TWO_PI, WHEELS, MecanumKinematics, \
     RobotGeometry
-from project1.odometry import WheelReader
+from project1.odometry import Skip, WheelReader
 
 MIN_STEPS = 20  # informative steps before an estimate is given
 
@@ -170,16 +170,11 @@ class RunningCalibration:
         return use
 
     def _wheels(self, names, position, velocity):
-        indices = self.reader.indices(names)
-        count = len(names) if names is not None else 0
-        if indices is None or not position or not velocity or len(position) != count \
-                or len(velocity) != count:
-            return None
-        ticks = [position[i] for i in indices]
-        rpm = [velocity[i] for i in indices]
-        if not all(math.isfinite(v) for v in ticks + rpm):
-            return None
-        return ticks, rpm
+        """(ticks, rpm) of the four wheels, or None: the odometry's own check, with both
+        fields required (N compares them)."""
+        wheels = self.reader.read(names, position, velocity, require_position=True,
+                                  require_velocity=True)
+        return None if wheels.__class__ is Skip else wheels
 
     def _reject(self, reason):
         self._rejected[reason] += 1

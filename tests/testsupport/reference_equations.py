@@ -1,7 +1,8 @@
-"""SPEC section 2 transcribed independently of project1, to check the node against.
+"""The odometry equations (docs/robot_and_data.md, Kinematics and Integration) written out a
+second time, independently of project1, to check the node against.
 
 Nothing here imports project1: the tests compare the node's outputs with these formulas as
-the SPEC writes them (wheel order fl, fr, rl, rr everywhere; physical labels). The exact
+the equations state them (wheel order fl, fr, rl, rr everywhere; physical labels). The exact
 step is written in the world frame, unlike the core's body-frame series form, so the two
 agree only if both are right.
 """
@@ -56,7 +57,7 @@ def motor_rpm(robot, u):
 
 
 def step(method, pose, twist, dt):
-    """One integration step of SPEC section 2 from pose (x, y, theta)."""
+    """One integration step (Euler, RK or exact) from pose (x, y, theta)."""
     x, y, theta = pose
     vx, vy, omega = twist
     if method == EXACT and omega != 0.0:
@@ -74,7 +75,7 @@ def step(method, pose, twist, dt):
 
 
 class ReferenceOdometry:
-    """Pose through a sequence of wheel readings, the way SPEC section 2 says.
+    """Pose through a sequence of wheel readings, as the equations give it.
 
     The first reading only anchors the ticks (zero twist, pose unchanged); every later one
     integrates the twist over the stamp difference. ``source`` is 'ticks' or 'rpm'.

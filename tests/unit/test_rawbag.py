@@ -1,0 +1,223 @@
+"""project1.rawbag: the streaming reader and writer, against rosbag's own reader, `rosbag
+info` and `rosbag reindex`, on bags whose chunks overlap in time and on the course bags.
+
+The expected order is computed here, independently: the messages as written, sorted by
+bag time with Python's stable sort (at equal times, the order they were written in).
+"""
+
+import io
+import random
+import subprocess
+import tracemalloc
+
+import genpy
+import pytest
+import rosbag
+from std_msgs.msg import String
+
+from conftest import course_bag
+from project1 import rawbag
+from project1.rawbag import BagWriter, Connection, CourseBagError, RawMessage, open_raw_bag
+
+
+def string_connection(topic, callerid='/writer'):
+    return Connection(topic, {b'topic': topic.encode(), b'type': String._type.encode(),
+                              b'md5sum': String._md5sum.encode(),
+                              b'message_definition': String._full_text.encode(),
+                              b'callerid': callerid.encode(), b'latching': b'0'})
+
+
+def serialised(text):
+    buffer = io.BytesIO()
+    String(text).serialize(buffer)
+    return buffer.getvalue()
+
+
+def shuffled_messages(count=3000, seed=1):
+    """Messages on two topics in no time order (many at equal times): written in this
+    order, every chunk spans most of the bag's time."""
+    rng = random.Random(seed)
+    topics = [string_connection('/a'), string_connection('/b')]
+    return [RawMessage(topics[k % 3 == 0], 100 + rng.randint(0, 400), rng.choice([0, 500]),
+                       serialised('message %d' % k)) for k in range(count)]
+
+
+def key(message):
+    return message.connection.topic, message.secs, message.nsecs, bytes(message.data)
+
+
+def in_bag_time_order(messages):
+    return sorted(messages, key=lambda m: (m.secs, m.nsecs))
+
+
+@pytest.fixture(scope='module')
+def overlapping(tmp_path_factory):
+    """A bag written by BagWriter from shuffled messages, in small chunks, and the input."""
+    path = tmp_path_factory.mktemp('rawbag') / 'overlapping.bag'
+    messages = shuffled_messages()
+    with BagWriter(str(path), chunk_threshold=4000) as writer:
+        for message in messages:
+            writer.write(message)
+    assert writer.count == len(messages)
+    return path, messages
+
+
+def test_overlapping_chunks_read_back_in_bag_time_order(overlapping):
+    path, messages = overlapping
+    with open_raw_bag(path) as bag:
+        assert isinstance(bag, rawbag.RawBagReader) and len(bag._chunks) > 30
+        assert bag.message_count() == len(messages)
+        assert [key(m) for m in bag.messages()] == [key(m) for m in in_bag_time_order(messages)]
+        # by topic: the same order, the other topic's messages left out
+        assert [key(m) for m in bag.messages(['/b'])] == \
+            [key(m) for m in in_bag_time_order(messages) if m.connection.topic == '/b']
+        assert bag.message_count(['/b']) == sum(m.connection.topic == '/b' for m in messages)
+
+
+def test_rosbag_accepts_what_the_writer_writes(overlapping):
+    path, messages = overlapping
+    with rosbag.Bag(str(path)) as bag:
+        assert bag.get_message_count() == len(messages)
+        got = [(topic, t.secs, t.nsecs, bytes(raw[1]))
+               for topic, raw, t in bag.read_messages(raw=True)]
+    # rosbag's Python reader merges connections, not chunks: with chunks overlapping in
+    # time it gives every message, but not in time order (its own files' too)
+    assert sorted(got) == sorted(key(m) for m in messages)
+    info = subprocess.run(['rosbag', 'info', str(path)], capture_output=True, text=True,
+                          check=True).stdout
+    assert 'messages:    %d' % len(messages) in info
+    counts = {topic: sum(m.connection.topic == topic for m in messages) for topic in ('/a', '/b')}
+    for topic, count in counts.items():
+        assert '%s   %d msgs' % (topic, count) in info, info
+
+
+def test_a_rosbag_written_bag_with_overlapping_chunks_reads_in_time_order(tmp_path):
+    messages = shuffled_messages(600, seed=2)
+    path = tmp_path / 'rosbag_written.bag'
+    with rosbag.Bag(str(path), 'w', chunk_threshold=3000) as bag:
+        for message in messages:
+            bag.write(message.connection.topic, String(bytes(message.data)[4:].decode()),
+                      genpy.Time(message.secs, message.nsecs))
+    with open_raw_bag(path) as bag:
+        assert [key(m)[1:] for m in bag.messages()] == \
+            [key(m)[1:] for m in in_bag_time_order(messages)]
+
+
+def test_written_in_time_order_it_is_what_rosbag_reindex_makes(tmp_path):
+    """In time order the writer's index records are byte for byte rosbag's."""
+    messages = in_bag_time_order(shuffled_messages(500, seed=3))
+    path = tmp_path / 'ordered.bag'
+    rawbag.write_bag(str(path), messages, chunk_threshold=2000)
+    reindexed = tmp_path / 'reindexed.bag'
+    reindexed.write_bytes(path.read_bytes())
+    subprocess.run(['rosbag', 'reindex', '-q', str(reindexed)], check=True,
+                   stdout=subprocess.DEVNULL)
+    assert reindexed.read_bytes() == path.read_bytes()
+
+
+def test_chunks_without_the_wanted_topics_are_not_read(tmp_path, monkeypatch):
+    a, b = string_connection('/a'), string_connection('/b')
+    first = [RawMessage(a, 100 + k, 0, serialised('a%d' % k)) for k in range(200)]
+    then = [RawMessage(b, 400 + k, 0, serialised('b%d' % k)) for k in range(200)]
+    path = tmp_path / 'halves.bag'
+    rawbag.write_bag(str(path), first + then, chunk_threshold=1000)
+    loaded = []
+    load = rawbag.RawBagReader._load
+    monkeypatch.setattr(rawbag.RawBagReader, '_load',
+                        lambda self, chunk, wanted: loaded.append(chunk) or
+                        load(self, chunk, wanted))
+    with open_raw_bag(path) as bag:
+        chunks = len(bag._chunks)
+        assert [key(m) for m in bag.messages(['/b'])] == [key(m) for m in then]
+    assert 0 < len(loaded) <= chunks // 2 + 1
+    assert all(1 in chunk.counts for chunk in loaded)  # /b is connection 1
+
+
+def test_memory_holds_a_chunk_not_the_file(tmp_path):
+    chunk_threshold = 64 * 1024
+    path = tmp_path / 'large.bag'
+    data, connection = serialised('x' * 2000), string_connection('/big')
+    with BagWriter(str(path), chunk_threshold) as writer:
+        for k in range(6000):  # 12 MB, some 190 chunks
+            writer.write(RawMessage(connection, 1000 + k // 100, k % 100 * 1000, data))
+    size = path.stat().st_size
+    tracemalloc.start()
+    try:
+        with open_raw_bag(path) as bag:
+            count = sum(1 for _ in bag.messages())
+        _, streaming = tracemalloc.get_traced_memory()
+        tracemalloc.stop()  # and start again: a new peak
+        tracemalloc.start()
+        _, everything = rawbag.read_bag(str(path))
+        _, whole = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    assert count == len(everything) == 6000
+    assert streaming < 4 * chunk_threshold + 1024 * 1024, streaming  # a chunk and its objects
+    assert whole > size  # read_bag keeps everything: the whole file and more
+
+
+def test_progress_in_bytes_of_the_chunks_read(overlapping):
+    path, _ = overlapping
+    calls = []
+    with open_raw_bag(path) as bag:
+        for _ in bag.messages(progress=lambda done, total: calls.append((done, total))):
+            pass
+        total = sum(chunk.records_end - chunk.position for chunk in bag._chunks)
+    assert calls[0] == (0, total) and calls[-1] == (total, total) and len(calls) > 30
+    assert [done for done, _ in calls] == sorted(done for done, _ in calls)
+
+
+def test_compressed_bags_go_through_rosbag(tmp_path):
+    # at distinct times: rosbag orders messages at equal times by connection, not by file
+    messages = [RawMessage(m.connection, 100 + k, 0, m.data)
+                for k, m in enumerate(shuffled_messages(300, seed=4))]
+    path = tmp_path / 'bz2.bag'
+    with rosbag.Bag(str(path), 'w', compression='bz2', chunk_threshold=2000) as bag:
+        for message in messages:
+            bag.write(message.connection.topic, String(bytes(message.data)[4:].decode()),
+                      genpy.Time(message.secs, message.nsecs))
+    calls = []
+    with open_raw_bag(path) as bag:
+        assert isinstance(bag, rawbag.RosbagReader)
+        assert bag.topic_types() == {'/a': 'std_msgs/String', '/b': 'std_msgs/String'}
+        got = list(bag.messages(progress=lambda done, total: calls.append((done, total))))
+        assert len(bag.connections) == 2
+    assert [key(m)[1:] for m in got] == [key(m)[1:] for m in messages]
+    assert calls[0] == (0, 300) and calls[-1] == (300, 300)
+
+
+def test_damage_is_one_line_and_an_interrupted_write_is_unindexed(tmp_path, overlapping):
+    path, _ = overlapping
+    damaged = tmp_path / 'damaged.bag'
+    data = bytearray(path.read_bytes())
+    with open_raw_bag(path) as bag:
+        chunk = bag._chunks[10]
+    # the index records after a chunk: overwrite the first one's header length
+    data[chunk.data_end:chunk.data_end + 4] = b'\xff\xff\xff\x7f'
+    damaged.write_bytes(bytes(data))
+    with open_raw_bag(damaged) as bag:
+        with pytest.raises(CourseBagError, match=r'damaged.bag: the bag is damaged \(chunk at '
+                                                 r'byte %d: ' % chunk.position):
+            for _ in bag.messages():
+                pass
+    interrupted = tmp_path / 'interrupted.bag'
+    with pytest.raises(KeyboardInterrupt):
+        with BagWriter(str(interrupted), chunk_threshold=1000) as writer:
+            for message in shuffled_messages(100):
+                writer.write(message)
+            raise KeyboardInterrupt
+    with pytest.raises(CourseBagError, match='not indexed'):
+        open_raw_bag(interrupted)
+
+
+@pytest.mark.parametrize('name', ['bag1', 'bag2'])
+def test_course_bags_read_as_rosbag_reads_them(name):
+    path = course_bag(name)
+    with rosbag.Bag(str(path)) as bag:
+        expected = [(topic, t.secs, t.nsecs, bytes(raw[1]))
+                    for topic, raw, t in bag.read_messages(raw=True)]
+    for rosbag_api in (False, True):
+        with open_raw_bag(path, rosbag_api) as bag:
+            assert isinstance(bag, rawbag.RosbagReader) == rosbag_api
+            assert [key(m) for m in bag.messages()] == expected

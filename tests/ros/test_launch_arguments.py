@@ -7,6 +7,7 @@ a bad value stops the launch with a message naming the parameter.
 Run by tests/ros/launch_arguments.test (which starts only this test node)."""
 
 import os
+import subprocess
 import sys
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), '..'))
@@ -158,6 +159,32 @@ class LaunchArgumentsTest(LaunchingTestCase, OdometryNodeCase):
         self.assertEqual(len(fatal), 1, output)
         self.assertRegex(fatal[0], r'wheel_radius must be .*positive.*, got -0\.07')
         self.assertNotIn('Traceback', output)
+
+    def test_a_bad_parameter_stops_the_node_with_one_line_naming_it(self):
+        """Each refusal is one fatal line '~name must be ..., got X' and exit status 2."""
+        cases = [
+            ("_publish_tf:='false'", "~publish_tf must be true or false, got 'false'"),
+            ('_publish_tf:=maybe', "~publish_tf must be true or false, got 'maybe'"),
+            ('_align_to_ground_truth:=1', '~align_to_ground_truth must be true or false, got 1'),
+            ('_reset_on_time_jump:=yes_please',
+             "~reset_on_time_jump must be true or false, got 'yes_please'"),
+            ('_odometry_integration_type:=7', '~odometry_integration_type must be 0 (euler) or '
+                                              '1 (rk) or 2 (exact), by number or name, got 7'),
+            ('_velocity_source:=rmp', "~velocity_source must be 'ticks' or 'rpm', got 'rmp'"),
+            ('_wheel_radius:=-0.07', '~wheel_radius must be a finite positive number, '
+                                     'got -0.07'),
+            ('_max_dt:=0', '~max_dt must be a finite positive number, got 0'),
+        ]
+        for k, (argument, message) in enumerate(cases):
+            result = subprocess.run(
+                ['rosrun', 'project1', NODE_NAME, '__ns:=/bad_parameter_%d' % k, argument],
+                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, universal_newlines=True,
+                timeout=60)
+            fatal = [line for line in result.stdout.splitlines() if 'FATAL' in line]
+            self.assertEqual(result.returncode, 2, result.stdout)
+            self.assertEqual(len(fatal), 1, result.stdout)
+            self.assertTrue(fatal[0].endswith('%s: %s' % (NODE_NAME, message)), fatal[0])
+            self.assertNotIn('Traceback', result.stdout)
 
 
 if __name__ == '__main__':

@@ -88,7 +88,9 @@ WHEEL_NAMES_MESSAGE = ('~wheel_names must be four distinct joint names (of front
     ('~queue_size', 0, '~queue_size must be a whole number of at least 1, got 0'),
     ('~queue_size', 2.5, '~queue_size must be a whole number of at least 1, got 2.5'),
     ('~print_period', 0.0, '~print_period must be a finite positive number, got 0.0'),
-    ('~min_interval', 0.0, 'min_interval must be a finite positive number, got 0.0'),
+    ('~min_interval', 0.0, '~min_interval must be a finite positive number, got 0.0'),
+    ('~min_rpm', -5, '~min_rpm must be a finite positive number, got -5'),
+    ('~max_interval', 0.05, '~max_interval must be longer than ~min_interval (0.1), got 0.05'),
     ('~wheel_names', ['a', 'b', 'a', 'c'], WHEEL_NAMES_MESSAGE % ['a', 'b', 'a', 'c']),
     ('~wheel_names', ['a', 'b', 'c'], WHEEL_NAMES_MESSAGE % ['a', 'b', 'c']),
 ])

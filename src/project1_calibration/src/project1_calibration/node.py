@@ -81,14 +81,15 @@ class CalibrationNode:
     def __init__(self):
         self._lock = threading.Lock()
         self._nominal, self._extrinsics = robot_params()
-        limits = {name: number_param('~' + name, default) for name, default in (
-            ('min_interval', 0.1), ('max_interval', 0.5), ('min_speed', 0.03),
-            ('min_turn_rate', 0.1), ('min_rpm', 100.0))}
-        try:
-            self._calibration = RunningCalibration(
-                self._nominal, self._extrinsics, wheel_names=wheel_names_param(), **limits)
-        except ValueError as error:  # signs, min_interval < max_interval, wheel names
-            raise ConfigError(str(error))
+        limits = {name: number_param('~' + name, default, positive=True)
+                  for name, default in (('min_interval', 0.1), ('max_interval', 0.5),
+                                        ('min_speed', 0.03), ('min_turn_rate', 0.1),
+                                        ('min_rpm', 100.0))}
+        if limits['max_interval'] <= limits['min_interval']:
+            raise ConfigError('~max_interval must be longer than ~min_interval (%g), got %r'
+                              % (limits['min_interval'], limits['max_interval']))
+        self._calibration = RunningCalibration(
+            self._nominal, self._extrinsics, wheel_names=wheel_names_param(), **limits)
         slop = number_param('~slop', 0.01, minimum=0)
         queue_size = number_param('~queue_size', 100, minimum=1, whole=True)
         self._print_period = number_param('~print_period', 2.0, positive=True)

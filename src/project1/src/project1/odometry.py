@@ -61,6 +61,7 @@ class Event(enum.Enum):
 
 @dataclass
 class OdometryUpdate:
+    __slots__ = ('stamp', 'x', 'y', 'theta', 'vx', 'vy', 'omega', 'event')
     stamp: float
     x: float
     y: float
@@ -68,7 +69,7 @@ class OdometryUpdate:
     vx: float
     vy: float
     omega: float
-    event: Event = None  # None for an ordinary integration step
+    event: Event  # None for an ordinary integration step
 
 
 @dataclass(frozen=True)
@@ -136,8 +137,9 @@ def _pick(values, indices):
     return values[a], values[b], values[c], values[d]
 
 
-def _all_finite(values):
-    return all(math.isfinite(v) for v in values)
+def _all_finite(values, isfinite=math.isfinite):
+    a, b, c, d = values  # four wheels: unrolled, it is on every message's path
+    return isfinite(a) and isfinite(b) and isfinite(c) and isfinite(d)
 
 
 class WheelOdometry:
@@ -247,4 +249,4 @@ class WheelOdometry:
         self._last_stamp = stamp
         if ticks is not None:
             self._last_ticks = ticks
-        return OdometryUpdate(stamp, self.x, self.y, self.theta, vx, vy, omega)
+        return OdometryUpdate(stamp, self.x, self.y, self.theta, vx, vy, omega, None)

@@ -18,10 +18,8 @@ memory holds a chunk and ``REORDER_WINDOW`` of messages, whatever the bag's size
 """
 
 import argparse
+import bisect
 import dataclasses
-import heapq
-import io
-import itertools
 import os
 import sys
 from dataclasses import dataclass, field
@@ -34,17 +32,17 @@ from tf2_msgs.msg import TFMessage
 from project1.msg import WheelSpeed
 
 from .bag_io import WHEEL_TOPIC, WHEEL_TYPE, CourseBagError, check_definition, check_topic, \
-    decode_message, no_usable_messages
+    no_usable_messages
 from .config import OdometryNodeConfig
 from .frames import GroundTruthExtrinsics
 from .integration import IntegrationMethod
 from .kinematics import RobotGeometry
 from .odometry import Event, Pose2D, VelocitySource
-from .odometry_messages import OdometryMessages, WheelSpeedMessage
 from .pipeline import OdometryPipeline
 from .params_file import load_params_file
 from .progress import ProgressLine
 from .rawbag import BagWriter, Connection, RawMessage, open_raw_bag
+from .wire import JointStateReader, OutputWriter, WireError
 
 NODE_NAME = '/fw_omnidirectional_robot_node'
 ODOM_TOPIC = '/odom'
@@ -80,78 +78,90 @@ def output_connection(topic, msg_type):
 
 
 class BagOutputs:
-    """The live node's publishing as serialised messages: the same messages, seq and stamps."""
+    """The live node's publishing as serialised messages: the same bytes, seq and stamps."""
 
     def __init__(self, pipeline):
         config = pipeline.config
-        self.messages = OdometryMessages(config.odom_frame, config.base_frame,
-                                         config.pose_covariance_diagonal,
-                                         config.twist_covariance_diagonal)
-        self.wheel_speed = WheelSpeedMessage(config.base_frame)
+        self.wire = OutputWriter(config.odom_frame, config.base_frame,
+                                 config.pose_covariance_diagonal,
+                                 config.twist_covariance_diagonal)
+        self.publish_tf = config.publish_tf
         self.connections = {topic: output_connection(topic, msg_type)
                             for topic, msg_type in OUTPUT_TYPES.items()
                             if config.publish_tf or topic != TF_TOPIC}
         self.written = {topic: 0 for topic in self.connections}
-        # rospy's publisher numbers a top-level header (all outputs but TFMessage have one)
-        self._numbered = {topic for topic in self.connections
-                          if 'header' in OUTPUT_TYPES[topic].__slots__}
-        self.records = []  # RawMessages of the last update, in publication order
-        self._buffer = io.BytesIO()
-
-    def _write(self, topic, msg, stamp):
-        count = self.written[topic] + 1
-        self.written[topic] = count
-        if topic in self._numbered:
-            msg.header.seq = count
-        buffer = self._buffer
-        buffer.seek(0)
-        buffer.truncate()
-        msg.serialize(buffer)
-        secs, nsecs = divmod(stamp, 1000000000)
-        self.records.append(RawMessage(self.connections[topic], secs, nsecs,
-                                       buffer.getvalue()))
 
     def update(self, output):
-        """The RawMessages the node publishes for one pipeline.OdometryOutput."""
-        self.records = []
-        messages = self.messages
-        messages.fill(output)
-        stamp = output.stamp
-        self._write(ODOM_TOPIC, messages.odom, stamp)
+        """The RawMessages the node publishes for one pipeline.OdometryOutput, in order;
+        header seq numbers count from 1 per topic, as rospy's publisher numbers them."""
+        written, connections, wire = self.written, self.connections, self.wire
+        secs, nsecs = divmod(output.stamp, 1000000000)
+        odom_seq = written[ODOM_TOPIC] = written[ODOM_TOPIC] + 1
+        records = [RawMessage(connections[ODOM_TOPIC], secs, nsecs, wire.odom(odom_seq, output))]
         if output.tf:
-            messages.fill_tf()
-            self._write(TF_TOPIC, messages.tf, stamp)
-        self._write(CMD_VEL_TOPIC, messages.twist, stamp)
-        self._write(WHEELS_RPM_TOPIC, self.wheel_speed.fill(output.wheel_speed), stamp)
-        return self.records
+            written[TF_TOPIC] += 1
+            records.append(RawMessage(connections[TF_TOPIC], secs, nsecs, wire.tf(output)))
+        seq = written[CMD_VEL_TOPIC] = written[CMD_VEL_TOPIC] + 1
+        records.append(RawMessage(connections[CMD_VEL_TOPIC], secs, nsecs,
+                                  wire.cmd_vel(seq, output)))
+        seq = written[WHEELS_RPM_TOPIC] = written[WHEELS_RPM_TOPIC] + 1
+        records.append(RawMessage(connections[WHEELS_RPM_TOPIC], secs, nsecs,
+                                  wire.wheels_rpm(seq, output.wheel_speed)))
+        return records
 
 
 class TimeOrderedWriter:
     """Writes messages in bag-time order, holding each back ``window`` ns of bag time:
     inputs come in time order, and the outputs of an input, stamped a little earlier, are
-    put among them. At equal times inputs come first, outputs in publication order."""
+    put among them. At equal times inputs come first, outputs in publication order. One
+    that comes more than ``window`` late is still written, out of order (a bag's index
+    allows it)."""
 
     def __init__(self, write, window=REORDER_WINDOW):
-        self.write = write
+        self.write = write  # of a list of messages
         self.window = window
-        self._heap = []
-        self._order = itertools.count()
+        self._inputs, self._input_times = [], []  # in time order, as they come
+        self._outputs = []                        # (time, publication order, message)
+        self._published = 0
+        self._due = None  # input time at which the pending ones are written next
 
-    def add(self, message, is_output):
-        heapq.heappush(self._heap, (message.time_ns, is_output, next(self._order), message))
+    def add_input(self, message, time_ns):
+        self._inputs.append(message)
+        self._input_times.append(time_ns)
+        if self._due is None:
+            self._due = time_ns + 2 * self.window
+        elif time_ns >= self._due:
+            self._write_before(time_ns - self.window)
+            self._due = time_ns + self.window
 
-    def flush_before(self, time_ns):
-        heap, write = self._heap, self.write
-        limit = time_ns - self.window
-        while heap and heap[0][0] < limit:
-            write(heapq.heappop(heap)[3])
+    def add_outputs(self, messages, time_ns):
+        """Outputs published together, all at bag time ``time_ns``."""
+        for message in messages:
+            self._published += 1
+            self._outputs.append((time_ns, self._published, message))
+
+    def _write_before(self, limit=None):
+        """Writes, merged in time order, what is older than ``limit`` (None: everything)."""
+        inputs, times = self._inputs, self._input_times
+        outputs = self._outputs
+        outputs.sort()  # publication numbers are unique: messages are never compared
+        if limit is None:
+            count, inputs_count = len(outputs), len(times)
+        else:
+            count = bisect.bisect_left(outputs, (limit,))
+            inputs_count = bisect.bisect_left(times, limit)
+        merged, start = [], 0
+        for time_ns, _, message in outputs[:count]:
+            end = bisect.bisect_right(times, time_ns, start, inputs_count)
+            merged += inputs[start:end]
+            merged.append(message)
+            start = end
+        merged += inputs[start:inputs_count]
+        self.write(merged)
+        del outputs[:count], inputs[:inputs_count], times[:inputs_count]
 
     def flush(self):
-        heap, write = self._heap, self.write
-        while heap:
-            write(heapq.heappop(heap)[3])
-
-
+        self._write_before()
 def no_progress(label):
     """The progress factory that reports nothing (ProgressLine is the one that does)."""
     return None
@@ -170,25 +180,27 @@ def odometry_from_bag(in_path, out_path, config, wheel_topic=WHEEL_TOPIC, progre
     summary = OfflineSummary()
     pipeline = OdometryPipeline(config)
     outputs = BagOutputs(pipeline)
+    reader = JointStateReader()
     with open_raw_bag(in_path) as bag:
         check_topic(in_path, {c.topic: c.datatype for c in bag.connections}, wheel_topic,
                     WHEEL_TYPE, required=True)
         check_definition(in_path, bag, wheel_topic, JointState)
+        replaced = {id(c): _replaced(c) for c in bag.connections}
         try:
             with BagWriter(out_path) as writer:
-                ordered = TimeOrderedWriter(writer.write)
+                ordered = TimeOrderedWriter(writer.write_all)
+                add_input, add_outputs = ordered.add_input, ordered.add_outputs
                 for message in bag.messages(progress=progress('odometry %s' % in_path)):
-                    if message.connection.topic == wheel_topic:
-                        output = _wheel_update(in_path, message, pipeline, summary)
+                    connection = message.connection
+                    if connection.topic == wheel_topic:
+                        output = _wheel_update(in_path, reader, message, pipeline, summary)
                         if output is not None:
-                            for record in outputs.update(output):
-                                ordered.add(record, True)
-                    if _replaced(message.connection):
+                            add_outputs(outputs.update(output), output.stamp)
+                    if replaced[id(connection)]:
                         summary.replaced += 1
                     else:
                         summary.copied += 1
-                        ordered.add(message, False)
-                    ordered.flush_before(message.time_ns)
+                        add_input(message, message.secs * 1000000000 + message.nsecs)
                 _count_pipeline(pipeline, summary)
                 if summary.final_pose is None:
                     raise no_usable_messages(in_path, wheel_topic, {
@@ -211,13 +223,15 @@ def _replaced(connection):
     return connection.topic in OUTPUT_TYPES
 
 
-def _wheel_update(path, message, pipeline, summary):
+def _wheel_update(path, reader, message, pipeline, summary):
     """The pipeline.OdometryOutput of one wheel RawMessage, or None when it is skipped."""
-    msg = decode_message(path, message, JointState)
+    try:
+        stamp, names, position, velocity = reader.read(message.data)
+    except WireError as error:
+        raise CourseBagError('%s: a %s message cannot be decoded (%s)'
+                             % (path, message.connection.topic, error))
     summary.wheel_messages += 1
-    stamp = msg.header.stamp
-    output = pipeline.wheel_states(stamp.secs * 1000000000 + stamp.nsecs, msg.name,
-                                   msg.position, msg.velocity)
+    output = pipeline.wheel_states(stamp, names, position, velocity)
     if output is not None:
         summary.final_pose = (output.x, output.y, output.theta)
     return output

@@ -491,10 +491,9 @@ class BagWriter:
         self.path = str(path)
         self.chunk_threshold = chunk_threshold
         self.count = 0
-        self._ids = {}           # id(Connection) -> connection id in this bag
+        self._ids = {}           # id(Connection) -> (its id in this bag, record prefix)
         self._connections = []   # in id order
         self._chunk_infos = []   # (chunk position, start ns, end ns, {connection id: count})
-        self._prefixes = {}      # connection id -> its message records' first bytes
         self._out = open(path, 'wb')
         self._out.write(MAGIC)
         self._out.write(_file_header(0, 0, 0))  # index_pos 0 (unindexed) until closed
@@ -503,39 +502,42 @@ class BagWriter:
     def _new_chunk(self):
         self._chunk = bytearray()
         self._indexes = {}  # connection id -> [(secs, nsecs, offset)] of this chunk
-        self._sorted = True  # whether every connection's entries came in time order
-        self._start = self._end = None
+
+    def _connection_state(self, connection):
+        """(connection id, its message records' first bytes), the connection record going
+        into the chunk where it first appears."""
+        connection_id = len(self._connections)
+        self._connections.append(connection)
+        self._chunk += _connection_record(connection_id, connection)
+        state = self._ids[id(connection)] = (connection_id, _message_prefix(connection_id))
+        return state
 
     def write(self, message):
-        connection_id = self._ids.get(id(message.connection))
-        chunk = self._chunk
-        if connection_id is None:
-            connection_id = self._ids[id(message.connection)] = len(self._connections)
-            self._connections.append(message.connection)
-            chunk += _connection_record(connection_id, message.connection)
-        secs, nsecs = message.secs, message.nsecs
-        entries = self._indexes.get(connection_id)
-        if entries is None:
-            entries = self._indexes[connection_id] = []
-        elif (secs, nsecs) < entries[-1][:2]:
-            self._sorted = False
-        entries.append((secs, nsecs, len(chunk)))
-        time_ns = secs * _NS + nsecs
-        if self._start is None:
-            self._start = self._end = time_ns
-        elif time_ns < self._start:
-            self._start = time_ns
-        elif time_ns > self._end:
-            self._end = time_ns
-        prefix = self._prefixes.get(connection_id)
-        if prefix is None:
-            prefix = self._prefixes[connection_id] = _message_prefix(connection_id)
-        chunk += prefix
-        chunk += _TIME_AND_LENGTH.pack(secs, nsecs, len(message.data))
-        chunk += message.data
-        self.count += 1
-        if len(chunk) >= self.chunk_threshold:
-            self._write_chunk()
+        self.write_all((message,))
+
+    def write_all(self, messages):
+        """Writes RawMessages (an iterable), in the order given."""
+        ids, threshold, pack = self._ids, self.chunk_threshold, _TIME_AND_LENGTH.pack
+        chunk, indexes = self._chunk, self._indexes
+        count = 0
+        for message in messages:
+            count += 1
+            state = ids.get(id(message.connection))
+            if state is None:
+                state = self._connection_state(message.connection)
+            connection_id, prefix = state
+            entries = indexes.get(connection_id)
+            if entries is None:
+                entries = indexes[connection_id] = []
+            secs, nsecs, data = message.secs, message.nsecs, message.data
+            entries.append((secs, nsecs, len(chunk)))
+            chunk += prefix
+            chunk += pack(secs, nsecs, len(data))
+            chunk += data
+            if len(chunk) >= threshold:
+                self._write_chunk()
+                chunk, indexes = self._chunk, self._indexes
+        self.count += count
 
     def _write_chunk(self):
         """Writes the chunk and its index records; remembers its chunk-info entry."""
@@ -546,15 +548,19 @@ class BagWriter:
                            (b'size', _UINT32.pack(len(chunk)))], bytes(chunk)))
         counts = {}
         pack = _INDEX_ENTRY.pack
+        start = end = None
         for connection_id, entries in self._indexes.items():
-            if not self._sorted:
-                entries.sort(key=lambda entry: entry[:2])  # stable: equal times keep order
+            entries.sort(key=_entry_time)  # stable: equal times keep order; sorted: O(n)
+            first, last = entries[0][:2], entries[-1][:2]
+            start = first if start is None or first < start else start
+            end = last if end is None or last > end else end
             counts[connection_id] = len(entries)
             out.write(_record([(b'op', bytes([OP_INDEX_DATA])), (b'ver', _UINT32.pack(1)),
                                (b'conn', _UINT32.pack(connection_id)),
                                (b'count', _UINT32.pack(len(entries)))],
                               b''.join([pack(*entry) for entry in entries])))
-        self._chunk_infos.append((position, self._start, self._end, counts))
+        self._chunk_infos.append((position, start[0] * _NS + start[1], end[0] * _NS + end[1],
+                                  counts))
         self._new_chunk()
 
     def close(self):
@@ -588,6 +594,10 @@ class BagWriter:
             self.close()
         else:
             self._out.close()
+
+
+def _entry_time(entry):
+    return entry[0], entry[1]
 
 
 def write_bag(path, messages, chunk_threshold=CHUNK_THRESHOLD, progress=None):

@@ -1,12 +1,12 @@
 #!/usr/bin/env python3
 """Offline throughput: odometry_from_bag end to end, its phases, and the odometry core alone.
 
-For each course bag: the command as a process (interpreter start-up and imports included,
-as `rosrun project1 odometry_from_bag` runs it less rosrun's own start-up, measured apart),
-the same work in-process split into reading, odometry (decoding, WheelOdometry, output
-messages) and writing, the core alone (WheelOdometry.update over decoded messages), and,
-for comparison, rosbag's Python API reading the input and writing the output. Each figure
-is the best of --repeats runs (the machine is shared; the best is the least disturbed).
+For each course bag: the command through `rosrun project1 odometry_from_bag` and as a
+direct process (interpreter start-up and imports included), the same work in-process, the
+reading and the writing alone (project1.rawbag), the core alone (WheelOdometry.update over
+decoded messages), and, for comparison, rosbag's Python API reading the input and writing
+the output. Each figure is the best of --repeats runs (the machine is shared; the best is
+the least disturbed).
 
     scripts/with_ros.sh /usr/bin/python3 bench/offline_throughput.py [--bags B1 B2]
 """
@@ -24,6 +24,7 @@ from sensor_msgs.msg import JointState
 
 from project1.bag_io import WHEEL_TOPIC
 from project1.offline import odometry_for, odometry_from_bag
+from project1.pipeline import OdometryPipeline
 from project1.rawbag import read_bag, write_bag
 
 REPO_ROOT = pathlib.Path(__file__).resolve().parent.parent
@@ -60,8 +61,7 @@ def _decoded_wheels(path):
 
 
 def _core_alone(decoded):
-    odometry, _ = odometry_for()
-    update = odometry.update
+    update = OdometryPipeline(odometry_for()[0]).odometry.update
     for stamp, names, position, velocity in decoded:
         update(stamp, names, position, velocity)
 
@@ -88,6 +88,9 @@ def measure_bag(path, work_dir, repeats):
     process, _ = best_of(repeats, lambda: subprocess.run(
         [sys.executable, str(COMMAND), str(path), '--output', out], check=True, env=env,
         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+    rosrun, _ = best_of(repeats, lambda: subprocess.run(
+        ['rosrun', 'project1', 'odometry_from_bag', str(path), '--output', out], check=True,
+        env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
     in_process, summary = best_of(repeats, lambda: odometry_from_bag(
         str(path), out, odometry_for()[0]))
     read, (_, inputs) = best_of(repeats, lambda: read_bag(str(path)))
@@ -102,6 +105,7 @@ def measure_bag(path, work_dir, repeats):
     return {
         'bag': os.path.basename(str(path)), 'duration': duration, 'messages': messages,
         'wheel_messages': wheels, 'output_messages': len(outputs), 'process': process,
+        'rosrun': rosrun,
         'in_process': in_process, 'read': read, 'write': write,
         'odometry': in_process - read - write, 'core': core, 'rosbag_read': rosbag_read,
         'rosbag_write': rosbag_write, 'final_pose': summary.final_pose,
@@ -132,17 +136,20 @@ def _total(results, key):
 
 def report_lines(figures):
     results = figures['bags']
-    lines = ['%-10s %7s %8s %8s %9s %9s %8s %8s %8s %9s %10s %10s' % (
-        'bag', 'length', 'in msgs', 'out msgs', 'process', 'in-proc', 'read', 'odometry',
-        'write', 'core', 'rosbag rd', 'rosbag wr')]
+    lines = ['%-10s %7s %8s %8s %14s %14s %9s %8s %8s %8s %9s %10s %10s' % (
+        'bag', 'length', 'in msgs', 'out msgs', 'rosrun', 'process', 'in-proc', 'read',
+        'odometry', 'write', 'core', 'rosbag rd', 'rosbag wr')]
     rows = results + [{'bag': 'together', **{key: _total(results, key) for key in (
-        'duration', 'messages', 'output_messages', 'process', 'in_process', 'read', 'odometry',
-        'write', 'core', 'rosbag_read', 'rosbag_write', 'wheel_messages')}}]
+        'duration', 'messages', 'output_messages', 'rosrun', 'process', 'in_process', 'read',
+        'odometry', 'write', 'core', 'rosbag_read', 'rosbag_write', 'wheel_messages')}}]
     for r in rows:
-        lines.append('%-10s %6.1fs %8d %8d %8.3fs %8.3fs %7.3fs %7.3fs %7.3fs %8.4fs %9.3fs '
-                     '%9.3fs' % (r['bag'], r['duration'], r['messages'], r['output_messages'],
-                                 r['process'], r['in_process'], r['read'], r['odometry'],
-                                 r['write'], r['core'], r['rosbag_read'], r['rosbag_write']))
+        lines.append('%-10s %6.1fs %8d %8d %6.3fs (%3.0fx) %6.3fs (%3.0fx) %8.3fs %7.3fs '
+                     '%7.3fs %7.3fs %8.4fs %9.3fs %9.3fs' % (
+                         r['bag'], r['duration'], r['messages'], r['output_messages'],
+                         r['rosrun'], r['duration'] / r['rosrun'], r['process'],
+                         r['duration'] / r['process'], r['in_process'], r['read'],
+                         r['odometry'], r['write'], r['core'], r['rosbag_read'],
+                         r['rosbag_write']))
     together = rows[-1]
     lines += [
         '',

@@ -35,7 +35,10 @@ roscore -p "$port" > "$out/roscore.log" 2>&1 & pids+=($!)
 until rosparam list > /dev/null 2>&1; do sleep 0.2; done
 rosparam set use_sim_time true
 
-roslaunch project1 project1.launch align_to_ground_truth:=true > "$out/odometry_node.log" 2>&1 &
+# DEMO_PARAMS: a params file (as calibrate writes it) for the node and for the evaluation
+roslaunch project1 project1.launch align_to_ground_truth:=true \
+  ${DEMO_PARAMS:+params_file:="$(cd "$(dirname "$DEMO_PARAMS")" && pwd)/$(basename "$DEMO_PARAMS")"} \
+  > "$out/odometry_node.log" 2>&1 &
 pids+=($!)
 until rosservice list 2>/dev/null | grep -q '^/set_pose$'; do sleep 0.2; done
 
@@ -50,4 +53,6 @@ sleep 2  # let the last outputs reach the recorder
 kill -INT "$recorder"
 wait "$recorder" || true
 
-rosrun project1 demo_report "$bag" "$recorded" --plot "$out" ${DEMO_PARAMS:+--params "$DEMO_PARAMS"}
+label="the node's /odom ($(basename "${DEMO_PARAMS:-nominal parameters}"), Euler)"
+rosrun project1 demo_report "$bag" "$recorded" --plot "$out" --label "$label" \
+  ${DEMO_PARAMS:+--params "$DEMO_PARAMS"}

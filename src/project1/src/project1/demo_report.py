@@ -18,21 +18,21 @@ from .evaluate_bag import evaluate_bag, output_paths, report_lines, write_plots
 from .frames import GroundTruthExtrinsics, yaw_from_quaternion
 from .offline import CMD_VEL_TOPIC, ODOM_TOPIC, TF_TOPIC, WHEELS_RPM_TOPIC
 from .params_file import load_params_file
-from .rawbag import read_bag
+from .rawbag import open_raw_bag
 
 OUTPUT_TOPICS = (ODOM_TOPIC, CMD_VEL_TOPIC, WHEELS_RPM_TOPIC, TF_TOPIC)
 
 
 def message_counts(path):
     """Messages per topic, and the last /odom message (None without one)."""
-    _, messages = read_bag(path)
     counts = {}
     last_odom = None
-    for message in messages:
-        topic = message.connection.topic
-        counts[topic] = counts.get(topic, 0) + 1
-        if topic == ODOM_TOPIC:
-            last_odom = message
+    with open_raw_bag(path) as bag:
+        for message in bag.messages():
+            topic = message.connection.topic
+            counts[topic] = counts.get(topic, 0) + 1
+            if topic == ODOM_TOPIC:
+                last_odom = message
     if last_odom is not None:
         odom = Odometry()
         odom.deserialize(bytes(last_odom.data))
@@ -50,6 +50,8 @@ def _parser():
     parser.add_argument('--plot', metavar='DIR', help='write the PNGs into DIR')
     parser.add_argument('--params', metavar='P.yaml',
                         help='params file whose ground_truth extrinsics the errors use')
+    parser.add_argument('--label', help='what made the recorded /odom (parameters, method), '
+                                        'for the table and the plot legends')
     return parser
 
 
@@ -65,6 +67,8 @@ def main(argv=None):
             raise ValueError('%s has no %s: the odometry node published nothing (see its '
                              'log beside the recording)' % (args.recorded, ODOM_TOPIC))
         result = evaluate_bag(args.recorded, extrinsics=extrinsics, pose_topic=POSE_TOPIC)
+        if args.label:
+            result.label = args.label
         written = []
         if args.plot:
             os.makedirs(args.plot, exist_ok=True)

@@ -355,3 +355,30 @@ def test_output_may_not_overwrite_input(sim_bag):
     odometry, _ = offline.odometry_for()
     with pytest.raises(CourseBagError, match='overwrite the input'):
         offline.odometry_from_bag(sim_bag, sim_bag, odometry)
+
+
+def test_a_wheel_message_that_does_not_decode_is_skipped_as_the_node_skips_it(sim_bag,
+                                                                              tmp_path):
+    """Counted, not fatal: the outputs are those of the bag without that message."""
+    with rawbag.open_raw_bag(sim_bag) as bag:
+        messages = list(bag.messages())
+    wheel = [k for k, m in enumerate(messages) if m.connection.topic == '/wheel_states']
+    broken_index = wheel[len(wheel) // 2]
+    broken = list(messages)
+    m = broken[broken_index]
+    broken[broken_index] = rawbag.RawMessage(m.connection, m.secs, m.nsecs, bytes(m.data)[:30])
+    without = messages[:broken_index] + messages[broken_index + 1:]
+    paths = {}
+    for name, content in (('broken', broken), ('without', without)):
+        paths[name] = str(tmp_path / (name + '.bag'))
+        rawbag.write_bag(paths[name], content)
+    config = OdometryNodeConfig(geometry=TRUE_GEOMETRY)
+    summaries = {name: offline.odometry_from_bag(path, str(tmp_path / (name + '_out.bag')),
+                                                 config) for name, path in paths.items()}
+    assert summaries['broken'].malformed == 1 and summaries['without'].malformed == 0
+    assert summaries['broken'].written == summaries['without'].written
+    assert summaries['broken'].final_pose == summaries['without'].final_pose
+    outputs = {name: messages_by_topic(str(tmp_path / (name + '_out.bag')), ['/odom'])['/odom']
+               for name in paths}
+    assert [m.pose.pose for m, _ in outputs['broken']] == \
+        [m.pose.pose for m, _ in outputs['without']]

@@ -67,6 +67,7 @@ class OfflineSummary:
     skipped: dict = field(default_factory=dict)    # Skip -> count
     events: dict = field(default_factory=dict)     # Event (re-anchoring, not FIRST) -> count
     final_pose: tuple = None                       # (x, y, theta) of the last update
+    malformed: int = 0                             # wheel messages that did not decode
 
 
 def output_connection(topic, msg_type):
@@ -203,8 +204,10 @@ def odometry_from_bag(in_path, out_path, config, wheel_topic=WHEEL_TOPIC, progre
                         add_input(message, message.secs * 1000000000 + message.nsecs)
                 _count_pipeline(pipeline, summary)
                 if summary.final_pose is None:
-                    raise no_usable_messages(in_path, wheel_topic, {
-                        why.value: n for why, n in summary.skipped.items()})
+                    skipped = {why.value: n for why, n in summary.skipped.items()}
+                    if summary.malformed:
+                        skipped['not a decodable sensor_msgs/JointState'] = summary.malformed
+                    raise no_usable_messages(in_path, wheel_topic, skipped)
                 ordered.flush()
         except OSError as error:
             _remove(out_path)
@@ -224,13 +227,14 @@ def _replaced(connection):
 
 
 def _wheel_update(path, reader, message, pipeline, summary):
-    """The pipeline.OdometryOutput of one wheel RawMessage, or None when it is skipped."""
+    """The pipeline.OdometryOutput of one wheel RawMessage, or None when it is skipped (as
+    the node skips a message that does not decode)."""
+    summary.wheel_messages += 1
     try:
         stamp, names, position, velocity = reader.read(message.data)
     except WireError as error:
-        raise CourseBagError('%s: a %s message cannot be decoded (%s)'
-                             % (path, message.connection.topic, error))
-    summary.wheel_messages += 1
+        pipeline.malformed('it does not deserialise as sensor_msgs/JointState (%s)' % error)
+        return None
     output = pipeline.wheel_states(stamp, names, position, velocity)
     if output is not None:
         summary.final_pose = (output.x, output.y, output.theta)
@@ -241,6 +245,7 @@ def _count_pipeline(pipeline, summary):
     """The pipeline's counts of skips and re-anchoring events into ``summary``."""
     counts = pipeline.counts
     summary.skipped = {why: n for why, n in counts.skipped.items() if n}
+    summary.malformed = counts.malformed
     summary.events = {event: n for event, n in counts.events.items()
                       if n and event is not Event.FIRST}
 
@@ -328,6 +333,9 @@ def _print_summary(args, config, summary, stream=sys.stdout):
     if summary.replaced:
         stream.write('  %d input messages on the output topics were replaced\n'
                      % summary.replaced)
+    if summary.malformed:
+        stream.write('  skipped %d wheel messages: they do not deserialise as '
+                     'sensor_msgs/JointState\n' % summary.malformed)
     for reason, count in summary.skipped.items():
         stream.write('  skipped %d wheel messages: %s\n' % (count, reason.value))
     for event, count in summary.events.items():

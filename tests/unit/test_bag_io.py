@@ -274,3 +274,22 @@ def test_progress_line_on_a_terminal_redraws_one_line():
     # \r returns to the line start, ESC [K erases what a longer earlier text left
     assert text.count('\n') == 1 and text.endswith('\rwriting: 100/100 (100%)\x1b[K\n')
     assert text.count('\r') == 3 and 'writing: 50/100 (50%)' in text
+
+
+def test_a_wheel_message_that_does_not_decode_is_skipped_and_counted(recording, tmp_path):
+    from project1 import rawbag
+    from project1.bag_io import UNDECODABLE
+    good = tmp_path / 'good.bag'
+    write_course_bag(good, recording)
+    with rawbag.open_raw_bag(good) as bag:
+        messages = list(bag.messages())
+    wheel = [k for k, m in enumerate(messages) if m.connection.topic == '/wheel_states']
+    m = messages[wheel[5]]
+    messages[wheel[5]] = rawbag.RawMessage(m.connection, m.secs, m.nsecs, bytes(m.data)[:25])
+    broken = tmp_path / 'broken.bag'
+    rawbag.write_bag(broken, messages)
+    clean, damaged = read_course_bag(good), read_course_bag(broken)
+    assert damaged.skipped == {UNDECODABLE: 1}
+    assert len(damaged.wheels.stamps) == len(clean.wheels.stamps) - 1
+    np.testing.assert_array_equal(np.delete(clean.wheels.position, 5, axis=0),
+                                  damaged.wheels.position)

@@ -20,6 +20,8 @@ from sensor_msgs.msg import JointState
 from .frames import yaw_from_quaternion
 from .kinematics import WHEELS
 from .odometry import Skip, WheelReader
+from .pipeline import seconds
+from .wire import JointStateReader, WireError
 from .rawbag import CourseBagError, open_bag, open_raw_bag  # noqa: F401  (bag_io's names too)
 
 WHEEL_TOPIC = '/wheel_states'
@@ -66,11 +68,8 @@ class CourseData:
     skipped: dict                       # reason text -> number of messages skipped
 
 
-def _stamp_seconds(header):
-    return header.stamp.secs + 1e-9 * header.stamp.nsecs
-
-
 _NO_RPM = (math.nan,) * 4
+UNDECODABLE = 'it does not deserialise as sensor_msgs/JointState'
 
 
 class _WheelCollector:
@@ -85,15 +84,15 @@ class _WheelCollector:
     def _skip(self, reason):
         self.skipped[reason.value] = self.skipped.get(reason.value, 0) + 1
 
-    def add(self, msg):
-        stamp = _stamp_seconds(msg.header)
-        if stamp == 0.0:
+    def add(self, stamp, names, position, velocity):
+        """One JointState's fields, ``stamp`` in ns."""
+        if stamp == 0:
             return self._skip(Skip.ZERO_STAMP)
-        wheels = self.reader.read(msg.name, msg.position, msg.velocity, require_position=True)
+        wheels = self.reader.read(names, position, velocity, require_position=True)
         if wheels.__class__ is Skip:
             return self._skip(wheels)
         ticks, rpm = wheels
-        self.stamps.append(stamp)
+        self.stamps.append(seconds(stamp))
         self.position.append(ticks)
         self.velocity.append(rpm if rpm is not None else _NO_RPM)
 
@@ -113,7 +112,7 @@ class PoseCollector:
 
     def add(self, msg):
         p, q = msg.pose.position, msg.pose.orientation
-        row = (_stamp_seconds(msg.header), p.x, p.y, p.z, q.x, q.y, q.z, q.w)
+        row = (msg.header.stamp.to_sec(), p.x, p.y, p.z, q.x, q.y, q.z, q.w)
         if not all(math.isfinite(v) for v in row):
             self.non_finite += 1
             return
@@ -192,9 +191,13 @@ def read_course_bag(path, wheel_topic=WHEEL_TOPIC, pose_topic=POSE_TOPIC,
         if has_pose:
             check_definition(path, bag, pose_topic, PoseStamped)
         wanted = [wheel_topic] + ([pose_topic] if has_pose else [])
+        joint_states = JointStateReader()
         for message in bag.messages(wanted, progress):
             if message.connection.topic == wheel_topic:
-                wheels.add(decode_message(path, message, JointState))
+                try:
+                    wheels.add(*joint_states.read(message.data))
+                except WireError:
+                    wheels.skipped[UNDECODABLE] = wheels.skipped.get(UNDECODABLE, 0) + 1
             else:
                 poses.add(decode_message(path, message, PoseStamped))
     if not wheels.stamps:

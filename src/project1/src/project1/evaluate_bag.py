@@ -41,8 +41,8 @@ from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry
 from sensor_msgs.msg import JointState
 
-from .bag_io import POSE_TOPIC, POSE_TYPE, WHEEL_TOPIC, WHEEL_TYPE, PoseCollector, \
-    check_definition, check_topic, decode_message, no_usable_messages
+from .bag_io import POSE_TOPIC, POSE_TYPE, UNDECODABLE, WHEEL_TOPIC, WHEEL_TYPE, \
+    PoseCollector, check_definition, check_topic, decode_message, no_usable_messages
 from .evaluation import (EvaluationError, Trajectory, evaluate, ground_truth_samples,
                          increasing_stamps, marker_poses, relative_error, write_tum)
 from .frames import GroundTruthExtrinsics, yaw_from_quaternion
@@ -51,7 +51,8 @@ from .integration import IntegrationMethod
 from .kinematics import RobotGeometry
 from .odometry import VelocitySource
 from .params_file import ParamsFileError, load_params_file
-from .pipeline import NANOSECONDS, OdometryPipeline, seconds
+from .wire import JointStateReader, WireError
+from .pipeline import OdometryPipeline, seconds
 from .progress import ProgressLine
 from .rawbag import open_raw_bag
 
@@ -107,14 +108,23 @@ class _OdometryRun:
         self.pipeline = OdometryPipeline(subject.config)
         self.rows = []
 
-    def update(self, stamp, msg):
-        """One JointState, ``stamp`` its header stamp in nanoseconds."""
-        output = self.pipeline.wheel_states(stamp, msg.name, msg.position, msg.velocity)
+    def update(self, fields):
+        """One JointState's (stamp ns, names, position, velocity), or the WireError of one
+        that does not decode (skipped, as the node skips it)."""
+        if isinstance(fields, WireError):
+            self.pipeline.malformed('it does not deserialise as sensor_msgs/JointState (%s)'
+                                    % fields)
+            return
+        output = self.pipeline.wheel_states(*fields)
         if output is not None:
             self.rows.append((seconds(output.stamp), output.x, output.y, output.theta))
 
     def skipped(self):
-        return {reason.value: n for reason, n in self.pipeline.counts.skipped.items() if n}
+        counts = self.pipeline.counts
+        skipped = {reason.value: n for reason, n in counts.skipped.items() if n}
+        if counts.malformed:
+            skipped[UNDECODABLE] = counts.malformed
+        return skipped
 
     def trajectory(self, path, wheel_topic):
         if not self.rows:
@@ -171,15 +181,18 @@ def evaluate_subjects(bag, subjects, odom_topic=ODOM_TOPIC, wheel_topic=WHEEL_TO
         topics.append(wheel_topic)
     poses = PoseCollector()
     recorded = []
+    joint_states = JointStateReader()
     for message in bag.messages(topics, progress):
         topic = message.connection.topic
         if topic == pose_topic:
             poses.add(decode_message(path, message, PoseStamped))
         elif topic == wheel_topic:
-            msg = decode_message(path, message, JointState)
-            stamp = msg.header.stamp.secs * NANOSECONDS + msg.header.stamp.nsecs
+            try:
+                fields = joint_states.read(message.data)
+            except WireError as error:
+                fields = error
             for run in runs:
-                run.update(stamp, msg)
+                run.update(fields)
         else:
             recorded.append(_odometry_row(decode_message(path, message, Odometry)))
     if not poses.rows:

@@ -2,10 +2,12 @@
 SHELL := /bin/bash
 export PATH := /usr/bin:/bin:$(PATH)
 ROS := scripts/with_ros.sh
+# The cmake arguments of every catkin_make (it re-runs cmake when they change).
+export CATKIN_MAKE_ARGS := -DPYTHON_EXECUTABLE=/usr/bin/python3 -DCMAKE_BUILD_TYPE=Release
 BAG ?=
 RATE ?= 1
 
-.PHONY: all setup build demo test unit-test ros-test clean
+.PHONY: all setup build demo test unit-test ros-test noetic-check clean
 
 all: build
 
@@ -14,19 +16,28 @@ setup:
 
 build: setup
 	@mkdir -p build
-	$(ROS) flock build/.build.lock catkin_make -DPYTHON_EXECUTABLE=/usr/bin/python3 -DCMAKE_BUILD_TYPE=Release
+	$(ROS) flock build/.build.lock catkin_make $(CATKIN_MAKE_ARGS)
 
 demo: build
 	DEMO_RATE=$(RATE) $(ROS) bash scripts/demo.sh $(BAG)
 
 test: build
+	bash scripts/install_evo.sh
 	$(ROS) bash scripts/run_tests.sh
 
-unit-test: build
+# On a built workspace: no apt, no pip, no network; builds only a workspace never built.
+unit-test: devel/setup.bash
 	$(ROS) bash scripts/run_tests.sh unit
 
 ros-test: build
 	$(ROS) bash scripts/run_tests.sh ros
+
+# The unit tests under ROS Noetic's Python 3.8 and numpy/scipy/matplotlib versions.
+noetic-check: devel/setup.bash
+	bash scripts/noetic_check.sh
+
+devel/setup.bash:
+	$(MAKE) build
 
 clean:
 	rm -rf build devel install src/CMakeLists.txt

@@ -1,66 +1,67 @@
 #!/usr/bin/env bash
-# Runs the workspace's tests: `unit` (pytest on the ROS-free cores and offline tools),
-# `ros` (every tests/ros/*.test under rostest, each with its own master), or both.
-# Exits non-zero when any test fails. Run through scripts/with_ros.sh (the Makefile does).
+# Runs the workspace's tests as catkin registers them (src/project1/CMakeLists.txt):
+# `unit` (pytest over tests/unit), `ros` (every tests/ros/*.test under rostest, each with its
+# own master), or both (`catkin_make run_tests`). Results: JUnit XML in build/test_results.
+# Ends with one line "tests: N passed, N failed, N skipped" over every test case, and exits
+# non-zero when any test failed or left no results. Run through scripts/with_ros.sh (the
+# Makefile does), on a built workspace.
 set -u
 top="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$top"
 what="${1:-all}"
-failed=0
-passed_suites=0
-failed_suites=0
+results_dir="$top/build/test_results"
+package_results="$results_dir/project1"
 
-run_suite() {
-  local name="$1"; shift
-  echo "=== $name"
-  if "$@"; then
-    passed_suites=$((passed_suites + 1))
-  else
-    echo "*** FAILED: $name"
-    failed_suites=$((failed_suites + 1))
-    failed=1
-  fi
+# Each kind's result files, so that `make unit-test` counts its own results and not those a
+# former full run left behind (the run_tests target clears them all itself).
+case "$what" in
+  all) target=run_tests; patterns=('*.xml') ;;
+  unit) target=run_tests_project1_pytest; patterns=('pytest-*.xml' 'MISSING-pytest-*.xml') ;;
+  ros) target=run_tests_project1_rostest
+       patterns=('rostest-*.xml' 'rosunit-*.xml' 'MISSING-rostest-*.xml') ;;
+  *) echo "usage: run_tests.sh [all|unit|ros]" >&2; exit 2 ;;
+esac
+if [ ! -f "$top/build/Makefile" ]; then
+  echo "run_tests: the workspace is not built; run 'make build' first" >&2
+  exit 2
+fi
+result_files() {
+  local pattern
+  for pattern in "${patterns[@]}"; do
+    find "$results_dir" -name "$pattern" -type f
+  done | sort -u
 }
+result_files | xargs -r rm -f
 
-rm -rf "$top/build/test_results/unit"
-bash scripts/install_evo.sh
+# The evo_ape comparison uses the venv that scripts/install_evo.sh makes (`make test` runs it).
 if [ -z "${EVO_APE:-}" ] && [ -x "$top/build/evo-venv/bin/evo_ape" ]; then
   export EVO_APE="$top/build/evo-venv/bin/evo_ape"
 fi
-if [ "$what" = all ] || [ "$what" = unit ]; then
-  run_suite "unit tests (pytest)" /usr/bin/python3 -m pytest -q -p no:cacheprovider \
-    --junitxml="$top/build/test_results/unit/pytest.xml" tests/unit
+
+# A test file added since the last build re-runs cmake: under `make build`'s lock, so that it
+# cannot overlap a build started meanwhile (the tests themselves run without it).
+flock "$top/build/.build.lock" make -C "$top/build" --no-print-directory cmake_check_build_system \
+  || exit 2
+# CATKIN_MAKE_ARGS: the cmake arguments of `make build` (the Makefile exports them), since
+# catkin_make re-runs cmake whenever its arguments change. -j1: one test at a time (the ROS
+# tests measure timing; two at once would compete for the CPU). catkin_make exits 0 even
+# when tests fail: the results decide.
+# shellcheck disable=SC2086
+catkin_make ${CATKIN_MAKE_ARGS:-} -j1 "$target"
+make_status=$?
+
+# rostest's XML mode records a skipping test node's "SKIPPED: why" line in its results file.
+grep -ho 'SKIPPED: [^<]*' "$package_results"/rosunit-*.xml 2>/dev/null | sort -u
+
+failed=0
+[ "$make_status" = 0 ] || { echo "*** catkin_make $target failed (status $make_status)"; failed=1; }
+if [ "$what" = all ]; then
+  catkin_test_results "$results_dir" || failed=1
 fi
-
-# ROS tests live in tests/ros, outside any package, so rostest cannot find their package by
-# itself: --package/--pkgdir name project1 (whose devel space relays tests/ros/*.py, see its
-# CMakeLists.txt, so a .test file says <test pkg="project1" type="test_x.py" .../>).
-# No --text: in text mode rostest exits 0 even when a test case fails; in XML mode it reads
-# each test node's results and exits non-zero on any failure (and prints the failures).
-# A test that skips prints "SKIPPED: why" (captured into its results file), listed below.
-# No re-run of a failed suite: a retry hid a real race (a subscriber taken as connected
-# before its publisher had the connection, see Inbox.wait_connected) instead of showing it.
-run_rostest() {
-  local test_file="$1"
-  rostest --package=project1 --pkgdir="$package_dir" --results-base-dir="$results_dir" \
-    --results-filename="$(basename "$test_file" .test).xml" "$test_file"
-}
-
-if [ "$what" = all ] || [ "$what" = ros ]; then
-  results_dir="$top/build/test_results/ros"
-  rm -rf "$results_dir"
-  package_dir="$(rospack find project1)"
-  for test_file in tests/ros/*.test; do
-    [ -e "$test_file" ] || continue
-    run_suite "rostest $(basename "$test_file")" run_rostest "$test_file"
-  done
-  grep -ho 'SKIPPED: [^<]*' "$results_dir"/project1/rosunit-*.xml 2>/dev/null | sort -u
+mapfile -t files < <(result_files)
+if [ "${#files[@]}" = 0 ]; then
+  echo "*** no test results in $results_dir"
+  failed=1
 fi
-
-echo "test suites: $passed_suites ran clean, $failed_suites had failures"
-# One closing line over every test case (pytest's and rostest's XML results); nullglob:
-# after `run_tests.sh ros` there are no unit results, and a literal *.xml is no file.
-shopt -s nullglob
-/usr/bin/python3 scripts/test_summary.py "$top"/build/test_results/unit/*.xml \
-  "$top"/build/test_results/ros/project1/*.xml 2>/dev/null
+/usr/bin/python3 scripts/test_summary.py "${files[@]}" || failed=1
 exit "$failed"

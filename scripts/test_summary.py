@@ -1,5 +1,6 @@
 #!/usr/bin/env python3
-"""Counts test cases in JUnit XML result files: prints 'tests: N passed, N failed, N skipped'.
+"""Counts test cases in JUnit XML result files: prints 'tests: N passed, N failed, N skipped'
+and exits 1 when a case failed (or a file is unreadable).
 
 rostest writes two files per .test: rosunit-*.xml with the test node's cases, and
 rostest-*.xml with one case for the whole launch. The launch case counts only when it
@@ -34,4 +35,6 @@ def count(paths):
 
 
 if __name__ == '__main__':
-    print('tests: %d passed, %d failed, %d skipped' % count(sys.argv[1:]))
+    passed, failed, skipped = count(sys.argv[1:])
+    print('tests: %d passed, %d failed, %d skipped' % (passed, failed, skipped))
+    sys.exit(1 if failed else 0)

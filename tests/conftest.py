@@ -1,4 +1,7 @@
-"""Shared pytest fixtures: where the course bags are, and how to say they are absent."""
+"""Shared pytest fixtures: where the course bags are, and how to say they are absent; what
+`make noetic-check`'s interpreter prints that the system's does not."""
+
+import os
 
 import pytest
 
@@ -13,3 +16,19 @@ def course_bag(name):
         if missing.must_fail:
             pytest.fail(str(missing))
         pytest.skip(str(missing))
+
+
+# `make noetic-check` runs the unit tests under Python 3.8, where the system's compiled ROS
+# extensions (built for its own Python) cannot load. rosbag then says, on import, that its
+# LZ4 extension (roslz4) is missing, on the stderr of every command that reads bags.
+NOETIC_CHECK = os.environ.get('PROJECT1_NOETIC_CHECK') == '1'
+ROSBAG_WITHOUT_ROSLZ4 = 'Failed to load Python extension for LZ4 support.'
+
+
+def command_stderr(stderr):
+    """A command's stderr without rosbag's roslz4 note under noetic-check (unchanged elsewhere,
+    where that note would be a real fault of the installation)."""
+    if not NOETIC_CHECK:
+        return stderr
+    return ''.join(line for line in stderr.splitlines(True)
+                   if not line.startswith(ROSBAG_WITHOUT_ROSLZ4))

@@ -12,4 +12,7 @@ if(CALIBRATION_NODES)
     DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 endif()
 
+# This package's tests (tests/unit/test_calibration_*.py, tests/ros/calibration_node.test)
+# are registered with the workspace's others in project1's CMakeLists.txt.
+
 install(DIRECTORY launch DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})

@@ -22,6 +22,7 @@ import yaml
 from .frames import GroundTruthExtrinsics
 from .integration import exact_step, wrap_angle
 from .kinematics import MecanumKinematics, RobotGeometry
+from .odometry_noise import OdometryNoise
 from .params_file import SIMULATION_SECTION, load_params_file, write_params_file
 
 TRAJECTORIES = ('line', 'rotate', 'freestyle')
@@ -63,6 +64,10 @@ class SimulationConfig:
     # wheels do not show (roller slip). The course bags show about (0.004, -0.017): bag1
     # turns by +0.035 rad over a 2.1 m move to the right and -0.043 rad over 2.2 m to the left.
     unseen_yaw_per_metre: tuple = (0.0, 0.0)
+    # Random slip of known statistics (a project1.odometry_noise.OdometryNoise, None: none):
+    # every 1 ms of true motion moves along, across and turns by independent normal amounts
+    # of the model's variances for that bit of motion, which the wheels do not show.
+    slip_noise: object = None
 
     def __post_init__(self):
         if self.trajectory not in TRAJECTORIES:
@@ -219,7 +224,7 @@ class _TrueMotion:
     The wheels turn for the profile's twist; the robot moves by it plus the yaw rate its
     wheels do not show (``unseen_yaw_per_metre`` times the body velocities)."""
 
-    def __init__(self, config, profile):
+    def __init__(self, config, profile, slip_rng=None):
         self.kinematics = MecanumKinematics(config.geometry)
         cells = int(math.ceil(config.duration / GRID_STEP)) + 1
         self.grid = np.arange(cells + 1) * GRID_STEP  # relative to start_time
@@ -228,6 +233,8 @@ class _TrueMotion:
         per_forward, per_left = config.unseen_yaw_per_metre
         self.twist = np.array(wheel_twist, dtype=float)
         self.twist[2] += per_forward * self.twist[0] + per_left * self.twist[1]
+        if config.slip_noise is not None:
+            self._add_slip(config.slip_noise, wheel_twist, slip_rng)
         self.angle = np.hstack([np.zeros((4, 1)), np.cumsum(self.wheel_speed * GRID_STEP, axis=1)])
         poses = np.empty((cells + 1, 3))
         pose = tuple(float(v) for v in config.initial_pose)
@@ -236,6 +243,21 @@ class _TrueMotion:
             pose = exact_step(*pose, vx, vy, omega, GRID_STEP)
             poses[k + 1] = pose
         self.poses = poses
+
+    def _add_slip(self, noise, wheel_twist, rng):
+        vx, vy, omega = wheel_twist
+        speed = np.hypot(vx, vy)
+        along, across, heading = noise.variances(speed * GRID_STEP, np.abs(omega) * GRID_STEP)
+        cells = len(speed)
+        slip_along = rng.normal(0.0, 1.0, cells) * np.sqrt(along)
+        slip_across = rng.normal(0.0, 1.0, cells) * np.sqrt(across)
+        slip_heading = rng.normal(0.0, 1.0, cells) * np.sqrt(heading)
+        moving = speed > 0.0
+        c = np.where(moving, vx / np.where(moving, speed, 1.0), 1.0)
+        s = np.where(moving, vy / np.where(moving, speed, 1.0), 0.0)
+        self.twist[0] += (c * slip_along - s * slip_across) / GRID_STEP
+        self.twist[1] += (s * slip_along + c * slip_across) / GRID_STEP
+        self.twist[2] += slip_heading / GRID_STEP
 
     def _cells(self, t):
         k = np.clip(np.floor(t / GRID_STEP).astype(int), 0, self.twist.shape[1] - 1)
@@ -299,10 +321,15 @@ def _quaternions(roll, pitch, yaw):
 def simulate(config=SimulationConfig()):
     """The Recording of one simulated run; the same config (and seed) gives the same data."""
     # Independent streams per part, so that e.g. the wheel timing is not a shifted copy
-    # of the ground truth's random numbers.
-    streams = np.random.SeedSequence([config.seed, TRAJECTORIES.index(config.trajectory)])
-    profile_rng, wheel_rng, truth_rng = (np.random.default_rng(s) for s in streams.spawn(3))
-    motion = _TrueMotion(config, _profile(config, profile_rng))
+    # of the ground truth's random numbers. Seeded by entropy words, not SeedSequence.spawn,
+    # whose children differ between numpy releases (1.17, ROS Noetic's, and later ones):
+    # the same seed gives the same bag with either.
+    trajectory = TRAJECTORIES.index(config.trajectory)
+    profile_rng, wheel_rng, truth_rng = (
+        np.random.default_rng(np.random.SeedSequence([config.seed, trajectory, part]))
+        for part in range(3))
+    slip_rng = np.random.default_rng(np.random.SeedSequence([config.seed, trajectory, 3]))
+    motion = _TrueMotion(config, _profile(config, profile_rng), slip_rng)
     kinematics = motion.kinematics
 
     times = _wheel_times(config, wheel_rng)
@@ -340,8 +367,11 @@ def write_true_params(path, config, bag_name):
     parameter expresses (the params-file readers skip that section)."""
     write_params_file(path, config.geometry, config.extrinsics,
                       comment='true parameters of the simulated bag %s\n'
-                              '(trajectory %s, seed %d, duration %g s)'
-                              % (bag_name, config.trajectory, config.seed, config.duration))
+                              '(trajectory %s, seed %d, duration %g s)%s'
+                              % (bag_name, config.trajectory, config.seed, config.duration,
+                                 '' if config.slip_noise is None else
+                                 '\nodometry_noise: the slip simulated'),
+                      noise=config.slip_noise)
     forward, left = config.unseen_yaw_per_metre
     with open(path, 'a') as stream:
         stream.write('# yaw (rad) per metre forward and per metre left the wheels do not show\n')
@@ -361,7 +391,12 @@ def _parser():
         prog='simulate_bag',
         description='Write a simulated bag in the course format and its true parameters '
                     '(OUT.true.yaml beside it).')
-    parser.add_argument('out', metavar='OUT.bag', help='bag to write')
+    parser.add_argument('out', metavar='OUT.bag',
+                        help='bag to write (with --format ros2: a new rosbag2 directory)')
+    parser.add_argument('--format', choices=('ros1', 'ros2'), default='ros1',
+                        help='a ROS 1 bag (default) or a ROS 2 bag (rosbag2)')
+    parser.add_argument('--storage', choices=('sqlite3', 'mcap'),
+                        help='the ROS 2 bag\'s storage (default: mcap, as ros2 bag record)')
     parser.add_argument('--trajectory', choices=TRAJECTORIES, default='line')
     parser.add_argument('--seed', type=int, default=0)
     parser.add_argument('--duration', type=float, default=60.0, help='seconds (default 60)')
@@ -370,6 +405,12 @@ def _parser():
                         help='yaw (rad) the robot turns per metre forward and per metre to its '
                              'left that its wheels do not show (the course bags: about 0.004 '
                              '-0.017; default 0 0)')
+    parser.add_argument('--slip-noise', type=float, nargs=5, metavar=('ALONG', 'ACROSS',
+                                                                     'HEADING_M', 'HEADING_RAD',
+                                                                     'POSITION_RAD'),
+                        help='random slip the wheels do not show, as the variance growth of '
+                             'the odometry_noise terms (m^2/m, m^2/m, rad^2/m, rad^2/rad, '
+                             'm^2/rad; default: none)')
     parser.add_argument('--params-file', metavar='TRUE.yaml',
                         help='true parameters (params-file format); the options below override it')
     geometry = parser.add_argument_group('true robot parameters (default: nominal)')
@@ -399,20 +440,28 @@ def _config_from_args(args):
                                         if key in given})
     return SimulationConfig(geometry=geometry, extrinsics=extrinsics,
                             trajectory=args.trajectory, duration=args.duration, seed=args.seed,
-                            unseen_yaw_per_metre=tuple(args.unseen_yaw))
+                            unseen_yaw_per_metre=tuple(args.unseen_yaw),
+                            slip_noise=None if args.slip_noise is None else
+                            OdometryNoise(*args.slip_noise))
 
 
 def main(argv=None):
     # bag_io needs rosbag; importing it here keeps the simulator itself ROS-free.
-    from .bag_io import write_course_bag
+    from .bag_io import write_course_bag, write_course_rosbag2
     from .progress import ProgressLine
 
     parser = _parser()
     args = parser.parse_args(argv)
+    if args.storage and args.format != 'ros2':
+        parser.error('--storage is for --format ros2')
     try:
         config = _config_from_args(args)
         recording = simulate(config)
-        write_course_bag(args.out, recording, progress=ProgressLine('writing ' + args.out))
+        if args.format == 'ros2':
+            write_course_rosbag2(args.out, recording, args.storage or 'mcap',
+                                 progress=ProgressLine('writing ' + args.out))
+        else:
+            write_course_bag(args.out, recording, progress=ProgressLine('writing ' + args.out))
         params_path = true_params_path(args.out)
         write_true_params(params_path, config, os.path.basename(args.out))
     except (ValueError, OSError) as error:  # ParamsFileError, CourseBagError are ValueErrors

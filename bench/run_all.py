@@ -5,6 +5,7 @@
    100, 200, 400x through the node with every output recorded;
 2. latency (bench/latency.py): JointState publication -> odom arrival, course rate and 20x;
 3. offline throughput (bench/offline_throughput.py): odometry_from_bag and the core alone;
+   offline memory (bench/offline_memory.py): odometry_from_bag's peak memory on a 1 GB bag;
 4. calibration time (bench/calibration_time.py): calibrate on bag1 + bag2;
 5. calibration held out (bench/calibration_holdout.py): parts of bag1 and bag2 evaluated
    with the calibration of the rest.
@@ -28,6 +29,7 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import calibration_holdout  # noqa: E402
 import calibration_time  # noqa: E402
 import latency  # noqa: E402
+import offline_memory  # noqa: E402
 import offline_throughput  # noqa: E402
 
 REPO_ROOT = pathlib.Path(__file__).resolve().parent.parent
@@ -176,6 +178,9 @@ def main(argv=None):
     with tempfile.TemporaryDirectory(prefix='project1_bench_') as work_dir:
         record('Offline throughput', 'bench/offline_throughput.py',
                offline_throughput.report_lines(offline_throughput.measure()))
+        record('Offline memory', 'bench/offline_memory.py --gigabytes 1',
+               offline_memory.report_lines(offline_memory.measure(
+                   1.0, os.path.join(work_dir, 'offline_memory'))))
         record('Calibration time', 'bench/calibration_time.py',
                calibration_time.report_lines(calibration_time.measure()))
         record('Calibration held out', 'bench/calibration_holdout.py',

@@ -63,6 +63,15 @@ def holdout(courses, parts):
     return results
 
 
+def jackknife_sigma(values):
+    """The jackknife standard error of an estimate from its leave-one-out values: how far
+    the estimate moves when one part of the data is replaced by another, not how well the
+    fit's residuals pin it down."""
+    values = np.asarray(values, dtype=float)
+    n = len(values)
+    return float(np.sqrt((n - 1) / n * np.sum((values - values.mean()) ** 2)))
+
+
 def report_lines(courses, parts_list=(2, 3)):
     lines = []
     for parts in parts_list:
@@ -74,6 +83,10 @@ def report_lines(courses, parts_list=(2, 3)):
         rmse = np.array([result[1] for result in results])
         lines.append('  mean RMSE %.4f m, RMS %.4f m, max %.4f m over %d parts'
                      % (rmse.mean(), np.sqrt(np.mean(rmse ** 2)), rmse.max(), len(rmse)))
+        lines.append('  1-sigma between recordings (jackknife over the %d leave-one-part-out '
+                     'calibrations): r %.6f m, l+w %.5f m' % (
+                         len(results), jackknife_sigma([g.wheel_radius for _, _, g in results]),
+                         jackknife_sigma([g.half_size_sum for _, _, g in results])))
     return lines
 
 

@@ -144,12 +144,12 @@ def _load_average():
 # --- one run --------------------------------------------------------------------------------
 
 def run_rate(bag_path, wheel_count, rate, port, work_dir, profile=False, params=(),
-             player_queue=PLAYER_QUEUE):
+             player_queue=PLAYER_QUEUE, launch_args=()):
     recorded = os.path.join(work_dir, 'outputs_%gx.bag' % rate)
     processes = Processes(work_dir)
     try:
         env, master = start_master(processes, port, work_dir, CALLER)
-        start_odometry_node(processes, env, master, params)
+        start_odometry_node(processes, env, master, params, launch_args)
         recorder = processes.start(
             'record', ['rosbag', 'record', '-q', '--tcpnodelay', '-O', recorded, DIAGNOSTICS]
             + list(OUTPUTS),
@@ -285,6 +285,8 @@ def _parser():
                         help='ROS master port (default: a free one)')
     parser.add_argument('--param', action='append', default=[], metavar='NAME:=VALUE',
                         help="a private parameter of the node, e.g. max_rate:=0 (repeatable)")
+    parser.add_argument('--params-file', metavar='PARAMS.yaml',
+                        help="the launch file's params_file (e.g. one with a noise model)")
     parser.add_argument('--player-queue', type=int, default=PLAYER_QUEUE,
                         help="rosbag play's --queue (default %(default)s; rosbag's own: 100)")
     parser.add_argument('--harness-alone', action='store_true',
@@ -340,7 +342,9 @@ def main(argv=None):
                 complete = print_counts(counts, wheel_count) and complete
             else:
                 result = run_rate(bag_path, wheel_count, rate, port, args.work_dir,
-                                  args.profile, params, args.player_queue)
+                                  args.profile, params, args.player_queue,
+                                  ['params_file:=' + os.path.abspath(args.params_file)]
+                                  if args.params_file else [])
                 complete = print_report(result, wheel_count) and complete
             print('  load average after: %s' % _load_average())
     except BenchError as error:

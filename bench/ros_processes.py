@@ -82,10 +82,12 @@ def start_master(processes, port, work_dir, caller):
     return env, master
 
 
-def start_odometry_node(processes, env, master, params=()):
+def start_odometry_node(processes, env, master, params=(), launch_args=()):
     """`roslaunch project1 project1.launch` with the private ``params`` ((name, value)
-    strings), returned once the node subscribes to the wheels."""
+    strings) and the launch file's ``launch_args`` ('name:=value'), returned once the node
+    subscribes to the wheels."""
     for name, value in params:
         subprocess.run(['rosparam', 'set', NODE + '/' + name, value], env=env, check=True)
-    processes.start('node', ['roslaunch', 'project1', 'project1.launch'], env)
+    processes.start('node', ['roslaunch', 'project1', 'project1.launch'] + list(launch_args),
+                    env)
     wait_for(lambda: NODE in subscribers(master, WHEEL_TOPIC), 30, 'the odometry node')

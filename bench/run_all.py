@@ -8,7 +8,9 @@
    offline memory (bench/offline_memory.py): odometry_from_bag's peak memory on a 1 GB bag;
 4. calibration time (bench/calibration_time.py): calibrate on bag1 + bag2;
 5. calibration held out (bench/calibration_holdout.py): parts of bag1 and bag2 evaluated
-   with the calibration of the rest.
+   with the calibration of the rest;
+6. ROS 2 bags (bench/ros2_bags.py): bag1 and bag2 read as rosbag2 through rosbags, against
+   the ROS 1 fast path; rosbags' rosbag1 reader against project1.rawbag.
 
 Benchmarks are not tests: nothing here asserts a time. ROS masters use ports 11461-11469.
 
@@ -31,6 +33,7 @@ import calibration_time  # noqa: E402
 import latency  # noqa: E402
 import offline_memory  # noqa: E402
 import offline_throughput  # noqa: E402
+import ros2_bags  # noqa: E402
 
 REPO_ROOT = pathlib.Path(__file__).resolve().parent.parent
 LIVE_RATES = (20.0, 50.0, 100.0, 200.0, 400.0)
@@ -114,6 +117,10 @@ NOTES = [
     'WheelOdometry.update alone on decoded messages. The rosbag columns are what rosbag\'s '
     'Python API takes to read the input and write the output, the reason project1.rawbag '
     'exists.',
+    '- ROS 2 bags: converted from bag1 and bag2 with rosbags-convert; the difference to the '
+    'ROS 1 row is importing rosbags, building the type stores and converting every message '
+    'read from CDR to ROS 1 bytes (rosbags\' generated code). rosbags\' own rosbag1 reader is '
+    'slower than project1.rawbag, which stays the ROS 1 path.',
     '- Latency: the probe publishes with a synchronous publisher and subscribes /odom in one '
     'process; the figure includes both serialisations and the loopback TCP hops.',
     '- Live throughput: the node\'s CPU time per message gives the rate it can sustain; '
@@ -185,6 +192,7 @@ def main(argv=None):
                calibration_time.report_lines(calibration_time.measure()))
         record('Calibration held out', 'bench/calibration_holdout.py',
                calibration_holdout.report_lines(calibration_holdout.read_courses()))
+        record('ROS 2 bags', 'bench/ros2_bags.py', ros2_bags.report_lines(ros2_bags.measure()))
         latency_dir = os.path.join(work_dir, 'latency')
         os.makedirs(latency_dir)
         record('Latency', 'bench/latency.py',

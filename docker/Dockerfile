@@ -10,7 +10,7 @@ RUN apt-get update -qq \
  && rm -rf /var/lib/apt/lists/*
 
 WORKDIR /workspace
-COPY scripts/install_deps.sh scripts/install_deps.sh
+COPY scripts/install_deps.sh scripts/install_rosbags.sh scripts/
 RUN bash scripts/install_deps.sh && rm -rf /var/lib/apt/lists/*
 
 COPY . /workspace

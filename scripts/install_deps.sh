@@ -35,6 +35,10 @@ missing() {
   echo "${out[@]:-}"
 }
 
+# ROS 2 bag support (rosbags from PyPI, its dependencies from apt): a script of its own,
+# which never fails this one (without it only ROS 2 bags cannot be read).
+bash "$(dirname "${BASH_SOURCE[0]}")/install_rosbags.sh"
+
 if [ -d /opt/ros/noetic ]; then
   todo=$(missing "${NOETIC_PACKAGES[@]}")
 else

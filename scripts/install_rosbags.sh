@@ -13,7 +13,9 @@
 # rosbags-convert lands in /usr/local/bin.
 #
 # The versions are pinned: rosbags 0.11.6 is the newest whose dependencies Debian 12 ships
-# (0.11.7 and later need backports.zstd instead of zstandard).
+# (0.11.7 and later need backports.zstd instead of zstandard). It asks for typing_extensions
+# 4.5, Debian 12 has 4.4.0, which has all it imports from there (override, on Python < 3.12);
+# tests/unit/test_ros2_bags.py runs it so.
 # rosbags needs Python 3.10 or newer; on an older system Python (ROS Noetic's 3.8) this
 # says so and installs nothing: the ROS 2 bag support is then unavailable, the rest works.
 # Without PyPI the install fails with a message and exit status 0; what needs rosbags then

@@ -1,6 +1,7 @@
 # robot parameters calibrated by: rosrun project1_calibration calibrate bag1.bag bag2.bag
 # estimated: encoder_cpr, marker_x, marker_y, yaw_offset, time_offset, wheel_radius, l+w (wheel_position_x, wheel_position_y)
 # held: gear_ratio
+# odometry_noise: estimated from the ground truth; amcl: its omni-corrected alphas at update_min_d 0.2 m, update_min_a pi/6
 wheel_radius: 0.06734610132939667
 wheel_position_x: 0.19578721356185613
 wheel_position_y: 0.1654401954597684
@@ -11,3 +12,16 @@ ground_truth:
   marker_y: 0.006365888509617932
   yaw_offset: -0.041820866715210785
   time_offset: -0.0051059860665619815
+odometry_noise:
+  along_variance_per_metre: 0.00024009699689056464
+  across_variance_per_metre: 2.7843956418068144e-05
+  heading_variance_per_metre: 0.0008285155452774009
+  heading_variance_per_radian: 0.0007404171826080157
+  position_variance_per_radian: 2.5886277210447562e-08
+amcl:
+  odom_model_type: omni-corrected
+  odom_alpha1: 4.943914771547771e-08
+  odom_alpha2: 0.004142577726387004
+  odom_alpha3: 0.0012004849844528232
+  odom_alpha4: 0.0014140926547468826
+  odom_alpha5: 0.0001392197820903407

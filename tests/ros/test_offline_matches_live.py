@@ -20,6 +20,7 @@ import unittest
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), '..'))
 
 import rosbag  # noqa: E402
+import rospkg  # noqa: E402
 import rospy  # noqa: E402
 import rostest  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
@@ -31,8 +32,12 @@ from testsupport.ros_harness import Inbox, course_bag_or_skip, \
 
 BURST = 250  # wheel messages published before waiting for the node to catch up
 NODE = 'fw_omnidirectional_robot_node'
-CASES = {'bag1': ('bag1_rk', IntegrationMethod.RK),
-         'bag2': ('bag2_euler', IntegrationMethod.EULER)}
+# bag2's node loads the shipped calibration, whose noise model sets every message's
+# covariances (the .test file gives it the same params_file)
+SHIPPED_PARAMS = os.path.join(rospkg.RosPack().get_path('project1'), '..', '..', 'docs',
+                              'calibration', 'params_bag1_bag2.yaml')
+CASES = {'bag1': ('bag1_rk', IntegrationMethod.RK, None),
+         'bag2': ('bag2_euler', IntegrationMethod.EULER, SHIPPED_PARAMS)}
 TOPICS = ('odom', 'cmd_vel', 'wheels_rpm')  # in the node's namespace; /tf is global
 
 
@@ -41,10 +46,10 @@ def wheel_messages(path):
         return [msg for _, msg, _ in bag.read_messages(topics=['/wheel_states'])]
 
 
-def offline_outputs(path, method, namespace):
+def offline_outputs(path, method, namespace, params=None):
     """{topic as the live node names it: [serialised messages]} of odometry_from_bag."""
     out = os.path.join(tempfile.mkdtemp(prefix='offline_matches_live_'), 'out.bag')
-    odometry, _ = odometry_for(None, method)
+    odometry, _ = odometry_for(params, method)
     odometry_from_bag(path, out, odometry)
     outputs = {}
     with rosbag.Bag(out) as bag:
@@ -60,7 +65,7 @@ class OfflineMatchesLiveTest(unittest.TestCase):
     @classmethod
     def setUpClass(cls):
         cls.inboxes = {}
-        for namespace, _ in CASES.values():
+        for namespace, _, _ in CASES.values():
             for topic in TOPICS:
                 name = '/%s/%s' % (namespace, topic)
                 cls.inboxes[name] = Inbox(name, rospy.AnyMsg)
@@ -73,7 +78,7 @@ class OfflineMatchesLiveTest(unittest.TestCase):
         for inbox in cls.inboxes.values():
             inbox.wait_connected()
         # Both nodes publish /tf, and each must be connected.
-        for namespace, _ in CASES.values():
+        for namespace, _, _ in CASES.values():
             cls.tf.wait_connected('/%s/%s' % (namespace, NODE))
 
     def live_tf(self, namespace):
@@ -95,8 +100,8 @@ class OfflineMatchesLiveTest(unittest.TestCase):
 
     def check_bag(self, bag):
         path = course_bag_or_skip(self, bag)
-        namespace, method = CASES[bag]
-        expected = offline_outputs(path, method, namespace)
+        namespace, method, params = CASES[bag]
+        expected = offline_outputs(path, method, namespace, params)
         messages = wheel_messages(path)
         seconds = self.feed(bag, namespace, messages)
         # Every topic has its own connection: wait for each to deliver all it should.

@@ -15,6 +15,7 @@ from project1 import evaluate_bag
 from project1.bag_io import read_course_bag, write_course_bag
 from project1.integration import IntegrationMethod
 from project1.kinematics import RobotGeometry
+from project1.odometry_noise import OdometryNoise
 from project1.params_file import load_params_file
 from project1.simulator import SimulationConfig, simulate
 from project1_calibration.batch import CALIBRATED, NOMINAL, calibrate, comparison, \
@@ -74,7 +75,10 @@ def test_calibrate_writes_a_params_file_and_the_report(sim_bags, tmp_path, capsy
     with open(output) as stream:  # exactly the keys of the params-file format
         document = yaml.safe_load(stream)
     assert set(document) == {'wheel_radius', 'wheel_position_x', 'wheel_position_y',
-                             'encoder_cpr', 'gear_ratio', 'ground_truth'}
+                             'encoder_cpr', 'gear_ratio', 'ground_truth', 'odometry_noise',
+                             'amcl'}
+    assert set(document['odometry_noise']) == set(OdometryNoise.keys())
+    assert document['amcl'] == OdometryNoise(**document['odometry_noise']).amcl_alphas()
     assert set(document['ground_truth']) == {'marker_x', 'marker_y', 'yaw_offset',
                                              'time_offset'}
     for row in ('N  encoder_cpr', 'r  wheel_radius', 'l+w', 'ground_truth/time_offset'):
@@ -87,8 +91,9 @@ def test_calibrate_writes_a_params_file_and_the_report(sim_bags, tmp_path, capsy
     for bag in ('line.bag', 'rotate.bag'):  # progress while reading, to the end
         assert any(line.startswith('reading %s: ' % bag) and line.endswith('(100%)')
                    for line in progress), progress
-    assert sorted(os.listdir(plots)) == ['line_errors.png', 'line_trajectory.png',
-                                         'rotate_errors.png', 'rotate_trajectory.png']
+    assert sorted(os.listdir(plots)) == ['line_errors.png', 'line_noise.png',
+                                         'line_trajectory.png', 'rotate_errors.png',
+                                         'rotate_noise.png', 'rotate_trajectory.png']
     # the odometry's launch file loads the file into the node's parameters
     dumped = subprocess.run(['roslaunch', '--dump-params', 'project1', 'project1.launch',
                              'params_file:=%s' % output], capture_output=True, text=True,

@@ -140,7 +140,7 @@ def test_unreadable_bags_are_course_bag_errors(tmp_path):
     truncated.write_bytes((tmp_path / 'whole.bag').read_bytes()[:3000])
     for path, reason in ((garbage, 'not a readable bag'), (truncated, 'not indexed'),
                          (tmp_path / 'absent.bag', 'No such file'),
-                         (tmp_path, 'Is a directory')):
+                         (tmp_path, 'a directory without metadata.yaml')):  # not a rosbag2
         with pytest.raises(CourseBagError, match=reason):
             rawbag.read_bag(str(path))
 

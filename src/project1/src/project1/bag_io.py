@@ -261,3 +261,31 @@ def write_course_bag(path, recording, progress=None):
         raise CourseBagError('cannot write bag %s: %s' % (path, error.strerror or error))
     if progress:
         progress(total, total)
+
+
+def write_course_rosbag2(path, recording, storage='mcap', progress=None):
+    """Writes a simulator.Recording as a ROS 2 bag (a new rosbag2 directory in ``storage``,
+    'sqlite3' or 'mcap', through project1.ros2bag): the messages and record times of
+    ``write_course_bag``, in CDR."""
+    import io
+    from .rawbag import Connection, RawMessage, _with_progress
+    from .ros2bag import Rosbag2Writer
+    connections = {}
+
+    def raw_messages(messages):
+        for record_time, topic, msg in messages:
+            connection = connections.get(topic)
+            if connection is None:
+                connection = connections[topic] = Connection(topic, {
+                    b'topic': topic.encode(), b'type': msg._type.encode(),
+                    b'md5sum': msg._md5sum.encode(),
+                    b'message_definition': msg._full_text.encode()})
+            buffer = io.BytesIO()
+            msg.serialize(buffer)
+            time = _time(record_time)
+            yield RawMessage(connection, time.secs, time.nsecs, buffer.getvalue())
+
+    messages = sorted(list(_wheel_messages(recording)) + list(_pose_messages(recording)),
+                      key=lambda item: item[0])
+    with Rosbag2Writer(path, storage) as writer:
+        writer.write_all(_with_progress(raw_messages(messages), len(messages), progress))

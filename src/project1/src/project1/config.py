@@ -14,11 +14,15 @@ from .integration import IntegrationMethod
 from .kinematics import WHEELS, RobotGeometry
 from .odometry import DEFAULT_MAX_DT, DEFAULT_MAX_WHEEL_SPEED, DEFAULT_TIME_JUMP_THRESHOLD, \
     Pose2D, VelocitySource
+from .odometry_noise import NOISE_SECTION, OdometryNoise
 
 # Planar odometry: x, y and yaw are estimated; z, roll and pitch are not (a large variance,
 # not 1e308, which breaks filters that invert it).
 DEFAULT_POSE_COVARIANCE = (1e-3, 1e-3, 1e6, 1e6, 1e6, 1e-2)
 DEFAULT_TWIST_COVARIANCE = (1e-3, 1e-3, 1e6, 1e6, 1e6, 1e-2)
+# With a noise model the x, y, yaw variances start here (the odom frame's origin is where
+# the odometry starts: known exactly) and grow; z, roll, pitch keep the diagonal's.
+DEFAULT_INITIAL_POSE_COVARIANCE = (0.0, 0.0, 0.0)
 
 
 class ConfigError(ValueError):
@@ -83,6 +87,29 @@ def covariance_diagonal(name, value):
     return values
 
 
+def initial_covariance_diagonal(name, value):
+    """Three finite variances of at least 0: x, y, yaw."""
+    try:
+        values = tuple(float(v) for v in value)
+        accepted = (not isinstance(value, (str, bytes)) and len(values) == 3
+                    and all(math.isfinite(v) and v >= 0.0 for v in values))
+    except (TypeError, ValueError):
+        accepted = False
+    if not accepted:
+        _refuse(name, 'a list of three finite variances of at least 0 (x, y, yaw)', value)
+    return values
+
+
+def noise_model(name, value):
+    """An OdometryNoise from a mapping with all its terms (None: no model)."""
+    if value is None:
+        return None
+    try:
+        return OdometryNoise.from_mapping(value, prefix=name + '/')
+    except ValueError as error:
+        raise ConfigError(str(error))
+
+
 def integration_method(name, value):
     try:
         return IntegrationMethod.parse(value)
@@ -121,6 +148,14 @@ class ParamReader:
 
     def integration_method(self, name, default=0):
         return integration_method(name, self.get_param(name, default))
+
+    def initial_covariance_diagonal(self, name, default):
+        return initial_covariance_diagonal(name, self.get_param(name, list(default)))
+
+    def noise_model(self, namespace='~'):
+        """The params file's ``odometry_noise`` mapping as an OdometryNoise, or None."""
+        name = namespace + NOISE_SECTION
+        return noise_model(name, self.get_param(name, None))
 
     def velocity_source(self, name, default='ticks'):
         return velocity_source(name, self.get_param(name, default))
@@ -167,6 +202,11 @@ class OdometryNodeConfig:
     ground_truth_topic: str = 'robot/pose'
     pose_covariance_diagonal: tuple = DEFAULT_POSE_COVARIANCE
     twist_covariance_diagonal: tuple = DEFAULT_TWIST_COVARIANCE
+    # The odometry's noise model (project1.odometry_noise.OdometryNoise): when set, odom's
+    # x, y, yaw covariance is propagated from initial_pose_covariance and the twist's follows
+    # the motion; None: the fixed diagonals above.
+    noise: object = None
+    initial_pose_covariance: tuple = DEFAULT_INITIAL_POSE_COVARIANCE
     warning_period: float = 5.0
     input_queue_size: int = 100000
     # Updates per second at most (0: no limit): a backlog goes out at a pace that subscribers
@@ -208,6 +248,9 @@ class OdometryNodeConfig:
                 '~pose_covariance_diagonal', default.pose_covariance_diagonal),
             twist_covariance_diagonal=read.covariance_diagonal(
                 '~twist_covariance_diagonal', default.twist_covariance_diagonal),
+            noise=read.noise_model(),
+            initial_pose_covariance=read.initial_covariance_diagonal(
+                '~initial_pose_covariance', default.initial_pose_covariance),
             warning_period=read.number('~warning_period', default.warning_period,
                                        positive=True),
             input_queue_size=read.number('~input_queue_size', default.input_queue_size,

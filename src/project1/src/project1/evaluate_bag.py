@@ -55,6 +55,7 @@ from .wire import JointStateReader, WireError
 from .pipeline import OdometryPipeline, seconds
 from .progress import ProgressLine
 from .rawbag import open_raw_bag
+from .ros2bag import bag_name
 
 ODOM_TOPIC = '/odom'  # the odometry node's
 ODOM_TYPE = 'nav_msgs/Odometry'
@@ -322,7 +323,7 @@ def _improvement_lines(results):
 # --- output files ----------------------------------------------------------------------------
 
 def output_paths(directory, bag_path):
-    stem = os.path.join(directory, os.path.splitext(os.path.basename(bag_path))[0])
+    stem = os.path.join(directory, os.path.splitext(bag_name(bag_path))[0])
     return {'trajectory': stem + '_trajectory.png', 'errors': stem + '_errors.png',
             'groundtruth': stem + '_groundtruth.tum', 'odometry': stem + '_odometry.tum'}
 
@@ -379,7 +380,8 @@ def _parser():
                     "with --params' and the nominal ones beside them.")
     parser.add_argument('bag', metavar='BAG',
                         help='an odometry_from_bag output or a recording with /odom, or a '
-                             'course bag (then the odometry is computed)')
+                             'course bag (then the odometry is computed); ROS 1, or ROS 2 (a '
+                             'rosbag2 directory, a .mcap or .db3)')
     parser.add_argument('--recompute', action='store_true',
                         help='compute the odometry from the wheel topic even if the bag has '
                              '/odom (it is computed anyway when the bag has none)')
@@ -484,7 +486,7 @@ def main(argv=None):
         written = _write_tum_outputs(paths, results)
         if not args.no_plots:
             written += write_plots(paths, {r.label: r.evaluation for r in results},
-                                   os.path.basename(args.bag), results[0].frame_id or 'world')
+                                   bag_name(args.bag), results[0].frame_id or 'world')
     except (ValueError, _Refused) as error:  # CourseBagError, EvaluationError, ParamsFileError
         parser.exit(2, 'evaluate: error: %s\n' % ' '.join(str(error).split()))
     except OSError as error:  # the output directory or files

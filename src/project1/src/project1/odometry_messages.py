@@ -15,6 +15,7 @@ from project1.msg import WheelSpeed
 
 from .config import DEFAULT_POSE_COVARIANCE, DEFAULT_TWIST_COVARIANCE
 from .frames import quaternion_from_yaw
+from .odometry_noise import covariance_template, fill_covariances
 from .pipeline import NANOSECONDS
 
 ODOM_FRAME = 'odom'
@@ -33,14 +34,14 @@ def set_stamp(time, stamp):
 
 def covariance_matrix(diagonal):
     """The row-major 6x6 matrix with ``diagonal`` (six variances, checked by config)."""
-    matrix = [0.0] * 36
-    for i, value in enumerate(diagonal):
-        matrix[7 * i] = float(value)
-    return matrix
+    return covariance_template(diagonal)
 
 
 class OdometryMessages:
-    """odom (pose and body twist), cmd_vel (the body twist) and the odom -> base_link TF."""
+    """odom (pose and body twist), cmd_vel (the body twist) and the odom -> base_link TF.
+
+    The covariances are the fixed diagonals, or, for an output that carries a noise
+    model's ``covariance``, that one's x, y, yaw terms over the diagonals' z, roll, pitch."""
 
     def __init__(self, odom_frame=ODOM_FRAME, base_frame=BASE_FRAME,
                  pose_covariance=DEFAULT_POSE_COVARIANCE,
@@ -72,6 +73,8 @@ class OdometryMessages:
         orientation.z, orientation.w = self._qz, self._qw
         twist = odom.twist.twist
         twist.linear.x, twist.linear.y, twist.angular.z = output.vx, output.vy, output.omega
+        if output.covariance is not None:
+            fill_covariances(odom.pose.covariance, odom.twist.covariance, output.covariance)
         set_stamp(self.twist.header.stamp, stamp)
 
     def fill_tf(self):

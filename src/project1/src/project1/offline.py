@@ -12,6 +12,11 @@ headers), except those the new outputs replace: every input message on /odom, /c
 .../fw_omnidirectional_robot_node, e.g. a previous output); other /tf publishers'
 transforms stay. The output bag is written sorted by bag time, like a recording.
 
+A ROS 2 input (rosbag2, project1.ros2bag) gives a rosbag2 output, the same messages in CDR
+(no header seq: ROS 2 has none) under their ROS 2 types; its messages do not say who
+published them, so the input /tf messages replaced are those holding only the odometry's
+own transform (odom -> base_link, the configured frames).
+
 The bag is streamed: read chunk by chunk and written as it goes (project1.rawbag; rosbag's
 per-message API would cost more than everything else together, docs/benchmarks.md), so
 memory holds a chunk and ``REORDER_WINDOW`` of messages, whatever the bag's size.
@@ -39,9 +44,10 @@ from .integration import IntegrationMethod
 from .kinematics import RobotGeometry
 from .odometry import Event, Pose2D, VelocitySource
 from .pipeline import OdometryPipeline
-from .params_file import load_params_file
+from .params_file import load_noise_model, load_params_file
 from .progress import ProgressLine
-from .rawbag import BagWriter, Connection, RawMessage, open_raw_bag
+from .rawbag import Connection, RawMessage, bag_writer_for, open_raw_bag
+from .ros2bag import STORAGES, Rosbag2Connection
 from .wire import JointStateReader, OutputWriter, WireError
 
 NODE_NAME = '/fw_omnidirectional_robot_node'
@@ -168,9 +174,11 @@ def no_progress(label):
     return None
 
 
-def odometry_from_bag(in_path, out_path, config, wheel_topic=WHEEL_TOPIC, progress=no_progress):
+def odometry_from_bag(in_path, out_path, config, wheel_topic=WHEEL_TOPIC, progress=no_progress,
+                      storage=None):
     """Runs the pipeline of ``config`` (a config.OdometryNodeConfig) over IN.bag and writes
-    OUT.bag; an OfflineSummary.
+    OUT.bag; an OfflineSummary. A ROS 2 input (rosbag2) gives a rosbag2 directory OUT, in
+    the input's storage unless ``storage`` ('sqlite3', 'mcap').
 
     ``progress(label)`` gives the optional callable(done, total) of the run ('odometry
     IN.bag'), e.g. ``ProgressLine``. CourseBagError for an input that cannot be read or has
@@ -186,9 +194,10 @@ def odometry_from_bag(in_path, out_path, config, wheel_topic=WHEEL_TOPIC, progre
         check_topic(in_path, {c.topic: c.datatype for c in bag.connections}, wheel_topic,
                     WHEEL_TYPE, required=True)
         check_definition(in_path, bag, wheel_topic, JointState)
-        replaced = {id(c): _replaced(c) for c in bag.connections}
+        replaced = {id(c): _replaced(c, config) for c in bag.connections}
+        make_writer = bag_writer_for(bag, out_path, storage)
         try:
-            with BagWriter(out_path) as writer:
+            with make_writer() as writer:
                 ordered = TimeOrderedWriter(writer.write_all)
                 add_input, add_outputs = ordered.add_input, ordered.add_outputs
                 for message in bag.messages(progress=progress('odometry %s' % in_path)):
@@ -197,7 +206,8 @@ def odometry_from_bag(in_path, out_path, config, wheel_topic=WHEEL_TOPIC, progre
                         output = _wheel_update(in_path, reader, message, pipeline, summary)
                         if output is not None:
                             add_outputs(outputs.update(output), output.stamp)
-                    if replaced[id(connection)]:
+                    rule = replaced[id(connection)]
+                    if rule is True or (rule is not False and rule(message)):
                         summary.replaced += 1
                     else:
                         summary.copied += 1
@@ -219,11 +229,30 @@ def odometry_from_bag(in_path, out_path, config, wheel_topic=WHEEL_TOPIC, progre
     return summary
 
 
-def _replaced(connection):
-    """Whether an input connection carries what the new outputs replace."""
+def _replaced(connection, config):
+    """Whether an input connection carries what the new outputs replace: True, False, or a
+    test of each message for a ROS 2 /tf (whose messages do not say who published them)."""
     if connection.topic == TF_TOPIC:
+        if isinstance(connection, Rosbag2Connection):
+            return _odometry_transform(config)
         return connection.header.get(b'callerid', b'').decode().endswith(NODE_NAME)
     return connection.topic in OUTPUT_TYPES
+
+
+def _odometry_transform(config):
+    """The test of a /tf message for being an odometry's: only odom -> base_link transforms
+    (the configured frames), which the new /tf replaces."""
+    frames = (config.odom_frame, config.base_frame)
+
+    def replaced(message):
+        msg = TFMessage()
+        try:
+            msg.deserialize(bytes(message.data))
+        except Exception:  # CourseBagError (CDR), genpy's struct.error, DeserializationError
+            return False  # not an odometry's transform: copied unchanged, like other inputs
+        return bool(msg.transforms) and all(
+            (t.header.frame_id, t.child_frame_id) == frames for t in msg.transforms)
+    return replaced
 
 
 def _wheel_update(path, reader, message, pipeline, summary):
@@ -260,11 +289,14 @@ def _remove(path):
 def odometry_for(params_path=None, method=IntegrationMethod.EULER,
                  velocity_source=VelocitySource.TICKS, initial_pose=Pose2D(), publish_tf=True):
     """(OdometryNodeConfig, GroundTruthExtrinsics) from a params file (nominal without one)."""
+    noise = None
     if params_path:
         geometry, extrinsics = load_params_file(params_path, complete=True)
+        noise = load_noise_model(params_path)  # covariances as the node derives them
     else:
         geometry, extrinsics = RobotGeometry(), GroundTruthExtrinsics()
     config = OdometryNodeConfig(geometry=geometry, extrinsics=extrinsics, method=method,
+                                noise=noise,
                                 velocity_source=VelocitySource.parse(
                                     getattr(velocity_source, 'value', velocity_source)),
                                 initial_pose=initial_pose, publish_tf=publish_tf)
@@ -297,9 +329,13 @@ def _parser():
         description="The odometry node's outputs (/odom, /tf, /cmd_vel, /wheels_rpm, stamped "
                     "like the node stamps them) computed over a bag without a ROS master, "
                     "written with the input topics to OUT.bag.")
-    parser.add_argument('input', metavar='IN.bag', help='a bag with /wheel_states')
+    parser.add_argument('input', metavar='IN.bag',
+                        help='a bag with /wheel_states: ROS 1, or ROS 2 (a rosbag2 directory, '
+                             'a .mcap or .db3)')
     parser.add_argument('--output', '-o', metavar='OUT.bag', required=True,
-                        help='bag to write')
+                        help='bag to write (for a ROS 2 input: a new rosbag2 directory)')
+    parser.add_argument('--storage', choices=STORAGES,
+                        help="a ROS 2 output's storage (default: the input's)")
     add_odometry_arguments(parser)
     parser.add_argument('--wheel-topic', default=WHEEL_TOPIC,
                         help='the JointState topic (default: %s)' % WHEEL_TOPIC)
@@ -314,7 +350,7 @@ def main(argv=None):
         config, _ = odometry_from_arguments(args)
         config = dataclasses.replace(config, publish_tf=not args.no_tf)
         summary = odometry_from_bag(args.input, args.output, config, args.wheel_topic,
-                                    progress=ProgressLine)
+                                    progress=ProgressLine, storage=args.storage)
     except (ValueError, OSError) as error:  # CourseBagError, ParamsFileError are ValueErrors
         parser.exit(2, 'odometry_from_bag: error: %s\n' % error)
     except KeyboardInterrupt:

@@ -6,16 +6,25 @@ value (``complete=True``: every geometry key, and every ground_truth key if the 
 there, must be given); an unknown, non-numeric or non-positive value is an error that names
 the key. A ``simulation:`` section (how simulate_bag made a bag: not robot parameters) is
 skipped, so that a simulated bag's OUT.true.yaml reads like any params file.
+
+Optional, written by the calibration: ``odometry_noise:``, the odometry's noise model
+(project1.odometry_noise: every term finite and at least 0, all of them there), and
+``amcl:``, the alphas of amcl's omni-corrected model that stand for it (loaded into amcl's
+namespace by a launch file; its ``odom_alpha`` values must be finite numbers of at least 0).
 """
+
+import math
 
 import yaml
 
 from .frames import GroundTruthExtrinsics
 from .kinematics import RobotGeometry
+from .odometry_noise import AMCL_SECTION, NOISE_SECTION, OdometryNoise
 
 GEOMETRY_KEYS = tuple(RobotGeometry().as_dict())
 GROUND_TRUTH_KEYS = tuple(GroundTruthExtrinsics().as_dict())
 SIMULATION_SECTION = 'simulation'
+SECTIONS = ('ground_truth', SIMULATION_SECTION, NOISE_SECTION, AMCL_SECTION)
 
 
 class ParamsFileError(ValueError):
@@ -35,7 +44,7 @@ def parse_params(data, source='parameters', complete=False):
         data = {}
     if not isinstance(data, dict):
         raise ParamsFileError('%s: expected a mapping of parameter names to numbers' % source)
-    unknown = sorted(set(data) - set(GEOMETRY_KEYS) - {'ground_truth', SIMULATION_SECTION})
+    unknown = sorted(set(data) - set(GEOMETRY_KEYS) - set(SECTIONS))
     if unknown:
         raise ParamsFileError('%s: unknown key(s) %s' % (source, ', '.join(map(str, unknown))))
     ground_truth = data.get('ground_truth') or {}
@@ -48,6 +57,7 @@ def parse_params(data, source='parameters', complete=False):
     missing = _missing_keys(data, ground_truth) if complete else []
     if missing:
         raise ParamsFileError('%s: missing key(s) %s' % (source, ', '.join(missing)))
+    parse_noise(data, source)
     try:
         return (RobotGeometry.from_mapping(data),
                 GroundTruthExtrinsics.from_mapping(ground_truth))
@@ -55,26 +65,64 @@ def parse_params(data, source='parameters', complete=False):
         raise ParamsFileError('%s: %s' % (source, error))
 
 
-def load_params_file(path, complete=False):
-    """(RobotGeometry, GroundTruthExtrinsics) of a params file; ParamsFileError in one line."""
+def parse_noise(data, source='parameters'):
+    """The OdometryNoise of a params mapping, None without an ``odometry_noise:`` section;
+    ParamsFileError naming a missing, unknown, negative or non-finite term (or a bad amcl
+    alpha)."""
+    if not isinstance(data, dict):
+        return None
+    amcl = data.get(AMCL_SECTION)
+    if amcl is not None:
+        if not isinstance(amcl, dict):
+            raise ParamsFileError('%s: %s must be a mapping of amcl parameters'
+                                  % (source, AMCL_SECTION))
+        for key in sorted(k for k in amcl if str(k).startswith('odom_alpha')):
+            value = amcl[key]
+            if isinstance(value, bool) or not isinstance(value, (int, float)) \
+                    or not math.isfinite(value) or value < 0.0:
+                raise ParamsFileError('%s: %s/%s must be a finite number of at least 0, got %r'
+                                      % (source, AMCL_SECTION, key, value))
+    if NOISE_SECTION not in data:
+        return None
+    try:
+        return OdometryNoise.from_mapping(data[NOISE_SECTION])
+    except ValueError as error:
+        raise ParamsFileError('%s: %s' % (source, error))
+
+
+def _read(path):
     try:
         with open(path) as stream:
-            data = yaml.safe_load(stream)
+            return yaml.safe_load(stream)
     except OSError as error:
         raise ParamsFileError('cannot read params file %s: %s' % (path, error.strerror))
     except yaml.YAMLError as error:
         raise ParamsFileError('params file %s is not valid YAML: %s' % (path, error))
-    return parse_params(data, source=path, complete=complete)
 
 
-def params_document(geometry, extrinsics=None):
+def load_params_file(path, complete=False):
+    """(RobotGeometry, GroundTruthExtrinsics) of a params file; ParamsFileError in one line."""
+    return parse_params(_read(path), source=path, complete=complete)
+
+
+def load_noise_model(path):
+    """The params file's OdometryNoise, or None when it has none; ParamsFileError."""
+    data = _read(path)
+    parse_params(data, source=path)
+    return parse_noise(data, path)
+
+
+def params_document(geometry, extrinsics=None, noise=None):
     data = geometry.as_dict()
     data['ground_truth'] = (extrinsics or GroundTruthExtrinsics()).as_dict()
+    if noise is not None:
+        data[NOISE_SECTION] = noise.as_dict()
+        data[AMCL_SECTION] = noise.amcl_alphas()
     return data
 
 
-def write_params_file(path, geometry, extrinsics=None, comment=None):
-    text = yaml.safe_dump(params_document(geometry, extrinsics), default_flow_style=False,
+def write_params_file(path, geometry, extrinsics=None, comment=None, noise=None):
+    text = yaml.safe_dump(params_document(geometry, extrinsics, noise), default_flow_style=False,
                           sort_keys=False)
     with open(path, 'w') as stream:
         if comment:

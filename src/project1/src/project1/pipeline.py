@@ -27,6 +27,7 @@ from .alignment import FirstPoseAlignment
 from .integration import IntegrationMethod
 from .kinematics import MecanumKinematics
 from .odometry import Event, Pose2D, Skip, WheelOdometry
+from .odometry_noise import PoseCovariance
 
 NANOSECONDS = 1000000000
 
@@ -71,18 +72,21 @@ class OdometryOutput:
     """One odometry update: the pose in odom and the body twist at ``stamp`` (ns), which go
     out as odom and cmd_vel; ``tf`` whether the odom -> base_link transform is due;
     ``wheel_speed`` the wheels_rpm of that cmd_vel; ``world_from_odom`` a ``WorldFromOdom``
-    when this update settled the alignment, else None."""
+    when this update settled the alignment, else None; ``covariance`` the
+    ``PoseCovariance.snapshot`` of a configured noise model, else None (the fixed
+    diagonals)."""
 
     __slots__ = ('stamp', 'x', 'y', 'theta', 'vx', 'vy', 'omega', 'tf', 'wheel_speed',
-                 'world_from_odom')
+                 'world_from_odom', 'covariance')
 
-    def __init__(self, stamp, x, y, theta, vx, vy, omega, tf, wheel_speed):
+    def __init__(self, stamp, x, y, theta, vx, vy, omega, tf, wheel_speed, covariance=None):
         self.stamp = stamp
         self.x, self.y, self.theta = x, y, theta
         self.vx, self.vy, self.omega = vx, vy, omega
         self.tf = tf
         self.wheel_speed = wheel_speed
         self.world_from_odom = None
+        self.covariance = covariance
 
 
 class WheelSpeedOutput:
@@ -171,6 +175,8 @@ class OdometryPipeline:
             time_jump_threshold=config.time_jump_threshold,
             reset_on_time_jump=config.reset_on_time_jump)
         self.kinematics = self.odometry.kinematics
+        self.covariance = None if config.noise is None else \
+            PoseCovariance(config.noise, config.initial_pose_covariance)
         self.warnings = RateLimitedWarnings(config.warning_period, warn, clock)
         self.counts = Counts()
         self._publish_tf = config.publish_tf
@@ -196,7 +202,10 @@ class OdometryPipeline:
         message is skipped (changing nothing)."""
         counts = self.counts
         counts.received += 1
-        result = self.odometry.update(seconds(stamp), names, position, velocity)
+        odometry, covariance = self.odometry, self.covariance
+        if covariance is not None:
+            before = (odometry.x, odometry.y, odometry.theta, odometry.last_stamp)
+        result = odometry.update(seconds(stamp), names, position, velocity)
         if result.__class__ is Skip:
             counts.skipped[result] += 1
             self.warnings.warn(result, 'wheel_states message skipped: %s' % result.value)
@@ -206,6 +215,13 @@ class OdometryPipeline:
             counts.events[event] += 1
             if event is not Event.FIRST:
                 self.warnings.warn(event, 'wheel_states: %s' % event.value)
+        if covariance is not None:
+            if event is None:
+                x, y, theta, last = before
+                covariance.step(result.x - x, result.y - y, result.theta - theta,
+                                result.vx, result.vy, result.stamp - last)
+            elif event is Event.TIME_JUMP_RESET:
+                covariance.reset()
         output = self._output(stamp, result.x, result.y, result.theta,
                               result.vx, result.vy, result.omega)
         # On the wheel clock only: set_pose's outputs are not poses of the wheels' time line.
@@ -245,6 +261,8 @@ class OdometryPipeline:
         except ValueError as error:
             return SetPoseResult(refusal=str(error))
         self.odometry.reset(pose)
+        if self.covariance is not None:
+            self.covariance.reset()
         if self._alignment is not None:
             # world -> odom not settled yet: the poses kept are not on odom's new path
             self._alignment.clear_history()
@@ -283,8 +301,10 @@ class OdometryPipeline:
         tf = self._publish_tf and stamp != self._last_output_stamp
         self._last_output_stamp = stamp
         self.counts.published += 1
+        covariance = self.covariance
         return OdometryOutput(stamp, x, y, theta, vx, vy, omega, tf,
-                              self._wheel_speed(stamp, vx, vy, omega))
+                              self._wheel_speed(stamp, vx, vy, omega),
+                              None if covariance is None else covariance.snapshot())
 
     def _settle(self, world):
         alignment, self._alignment = self._alignment, None

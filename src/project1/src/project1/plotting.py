@@ -115,3 +115,35 @@ def plot_errors(path, evaluations, title):
     heading.legend(*position.get_legend_handles_labels(), loc='upper center',
                    bbox_to_anchor=(0.5, -0.2), fontsize='small')
     return _save(figure, path)
+
+
+def plot_noise_consistency(path, title, update_times, normalised, times, truth_x, truth_y,
+                           path_x, path_y, ellipses, centres):
+    """The odometry noise model against the ground truth, one PNG: above, the amcl updates'
+    errors over their claimed standard deviations (along, across, heading) with the 95 %
+    band; below, the odometry over the ground truth with the 95 % ellipses of the position
+    covariance gained since the start (``ellipses`` (k, 3): xx, xy, yy at ``centres`` (k, 2))."""
+    figure, (top, bottom) = plt.subplots(2, 1, figsize=(8, 10),
+                                         gridspec_kw={'height_ratios': [1, 2]})
+    for values, label, marker in zip(normalised, ('along', 'across', 'heading'), 'o^s'):
+        top.plot(update_times, values, marker, markersize=3, label=label)
+    top.axhspan(-1.96, 1.96, color='0.9', label='95 % (|error| < 1.96 sigma)')
+    top.set_xlabel('time (s)')
+    top.set_ylabel('error / sigma')
+    top.set_title('%s: errors at amcl updates over the noise model\'s sigma' % title)
+    top.legend(loc='upper right', fontsize=8, ncol=2)
+    bottom.plot(truth_x, truth_y, '.', color='0.5', markersize=1, label='ground truth (marker)')
+    bottom.plot(path_x, path_y, '-', color='C0', linewidth=1, label='odometry')
+    angles = np.linspace(0.0, 2.0 * np.pi, 60)
+    scale = np.sqrt(5.991464547107979)  # 95 % of a 2-d normal
+    for k, ((xx, xy, yy), (cx, cy)) in enumerate(zip(ellipses, centres)):
+        values, vectors = np.linalg.eigh(np.array([[xx, xy], [xy, yy]]))
+        unit = np.stack([np.cos(angles), np.sin(angles)])
+        points = vectors @ (np.sqrt(np.maximum(values, 0.0))[:, None] * unit) * scale
+        bottom.plot(cx + points[0], cy + points[1], '-', color='C3', linewidth=0.8,
+                    label='95 % ellipse of the odometry' if k == 0 else None)
+    bottom.set_aspect('equal', adjustable='datalim')
+    bottom.set_xlabel('x (m)')
+    bottom.set_ylabel('y (m)')
+    bottom.legend(loc='best', fontsize=8)
+    return _save(figure, path)

@@ -21,7 +21,8 @@ own format (http://wiki.ros.org/Bags/Format/2.0), one chunk at a time:
 
 Bags this reader does not parse itself (compressed or encrypted chunks, other versions)
 are read through rosbag's API instead, by the same interface; unreadable or unindexed
-files raise CourseBagError with rosbag's reason, in one line.
+files raise CourseBagError with rosbag's reason, in one line. ROS 2 bags (rosbag2) are
+read and written by project1.ros2bag, by the same interfaces, with ROS 1 bytes.
 """
 
 import bisect
@@ -444,7 +445,11 @@ class RosbagReader:
 def open_raw_bag(path, rosbag_api=False):
     """A RawBagReader of ``path``, or a RosbagReader when the bag is of a kind the plain
     reader does not parse (or ``rosbag_api``: for comparisons); CourseBagError in one
-    line when rosbag cannot read it either."""
+    line when rosbag cannot read it either. A ROS 2 bag (a directory, a .mcap or .db3)
+    gets a project1.ros2bag.Rosbag2Reader, whatever ``rosbag_api``."""
+    from . import ros2bag  # rosbags itself is imported only for a ROS 2 bag
+    if ros2bag.storage_of(path):
+        return ros2bag.Rosbag2Reader(path)
     if not rosbag_api:
         try:
             return RawBagReader(path)
@@ -462,6 +467,21 @@ def read_bag(path, progress=None):
 
 
 # --- writing --------------------------------------------------------------------------------
+
+def bag_writer_for(bag, path, storage=None):
+    """A function making the writer of an output bag like the input ``bag`` (an open
+    reader): a BagWriter of ``path`` for a ROS 1 bag, a ros2bag.Rosbag2Writer of the
+    directory ``path`` for a ROS 2 one, in its storage unless ``storage`` ('sqlite3',
+    'mcap'). CourseBagError now, before anything is written, when that cannot be."""
+    from . import ros2bag
+    if isinstance(bag, ros2bag.Rosbag2Reader):
+        writer = ros2bag.Rosbag2Writer(path, storage or bag.storage, bag.stores)
+        return lambda: writer
+    if storage:
+        raise CourseBagError('%s is a ROS 1 bag, written as one: a storage (%s) is for ROS 2 '
+                             'bags (rosbags-convert makes one of it)' % (bag.path, storage))
+    return lambda: BagWriter(path)
+
 
 def _field(name, value):
     return _UINT32.pack(len(name) + 1 + len(value)) + name + b'=' + value

@@ -15,6 +15,7 @@ against the live node's messages.
 import struct
 
 from .frames import quaternion_from_yaw
+from .odometry_noise import covariance_template, fill_covariances
 
 _UINT32 = struct.Struct('<I')
 _HEADER = struct.Struct('<3I')        # seq, stamp secs, stamp nsecs
@@ -92,10 +93,7 @@ class JointStateReader:
 
 
 def _covariance_bytes(diagonal):
-    matrix = [0.0] * 36
-    for i, value in enumerate(diagonal):
-        matrix[7 * i] = float(value)
-    return _doubles(36).pack(*matrix)
+    return _doubles(36).pack(*covariance_template(diagonal))
 
 
 class OutputWriter:
@@ -108,6 +106,9 @@ class OutputWriter:
         self._base_frame = base
         self._pose_covariance = _covariance_bytes(pose_covariance)
         self._twist_covariance = _covariance_bytes(twist_covariance)
+        # refilled per output that carries a noise model's covariance
+        self._pose_matrix = covariance_template(pose_covariance)
+        self._twist_matrix = covariance_template(twist_covariance)
         # TFMessage: one TransformStamped, whose own header seq stays 0
         self._tf_count = _UINT32.pack(1)
         self._tf_frames = odom + base
@@ -117,11 +118,18 @@ class OutputWriter:
         secs, nsecs = divmod(output.stamp, _NANOSECONDS)
         _, _, qz, qw = quaternion_from_yaw(output.theta)
         self._qz, self._qw = qz, qw
+        if output.covariance is None:
+            pose_covariance, twist_covariance = self._pose_covariance, self._twist_covariance
+        else:
+            pose, twist = self._pose_matrix, self._twist_matrix
+            fill_covariances(pose, twist, output.covariance)
+            matrix = _doubles(36)
+            pose_covariance, twist_covariance = matrix.pack(*pose), matrix.pack(*twist)
         return b''.join((
             _HEADER.pack(seq, secs, nsecs), self._odom_frames,
-            _POSE.pack(output.x, output.y, 0.0, 0.0, 0.0, qz, qw), self._pose_covariance,
+            _POSE.pack(output.x, output.y, 0.0, 0.0, 0.0, qz, qw), pose_covariance,
             _TWIST.pack(output.vx, output.vy, 0.0, 0.0, 0.0, output.omega),
-            self._twist_covariance))
+            twist_covariance))
 
     def tf(self, output):
         """The odom -> base_link transform of the output last passed to ``odom``."""

@@ -14,6 +14,8 @@ import math
 import os
 import time
 
+import numpy as np
+
 from project1 import evaluate_bag
 from project1.bag_io import POSE_TOPIC, WHEEL_TOPIC, CourseBagError, read_course_bag
 from project1.evaluate_bag import METHOD_NAMES, odometry_label
@@ -22,9 +24,15 @@ from project1.integration import IntegrationMethod
 from project1.kinematics import RobotGeometry
 from project1.params_file import ParamsFileError, load_params_file, write_params_file
 from project1.progress import ProgressLine
+from project1.ros2bag import bag_name
+
+from project1.config import DEFAULT_POSE_COVARIANCE
+from project1.odometry_noise import AMCL_DEFAULT_ALPHAS
 
 from .batch import (CALIBRATED, HOLDABLE, NOMINAL, REPORT_METHODS,
-                    CalibrationError, calibrate, comparison, parameter_value, prepare_course)
+                    CalibrationError, calibrate, comparison, course_piece, parameter_value,
+                    prepare_course)
+from .noise import DEFAULT_NOISE, estimate_noise
 
 # What users read for the fit's internal name of l + w (l and w are split by the nominal
 # ratio): the --hold choice, and in the reports and the params file's header.
@@ -70,7 +78,7 @@ def _check_writable(path):
 
 
 def _unique_names(paths):
-    names = [os.path.basename(path) for path in paths]
+    names = [bag_name(path) for path in paths]
     return [path if names.count(name) > 1 else name for path, name in zip(paths, names)]
 
 
@@ -193,7 +201,9 @@ def _calibrate_parser():
                     'params file: N from the rad/min field; the ground-truth extrinsics from '
                     'a fit of the odometry to the ground truth over 2 s windows; r and l+w '
                     'from a fit over overlapping 16 s windows (one every 2 s).')
-    parser.add_argument('bags', nargs='+', metavar='BAG')
+    parser.add_argument('bags', nargs='+', metavar='BAG',
+                        help='course bags: ROS 1, or ROS 2 (a rosbag2 directory, a .mcap or '
+                             '.db3), in any mix')
     parser.add_argument('--output', '-o', required=True, metavar='PARAMS.yaml',
                         help='params file to write (the odometry launch file loads it)')
     parser.add_argument('--initial', metavar='PARAMS.yaml',
@@ -218,10 +228,12 @@ def calibrate_main(argv=None):
         hold = [name for name in HOLDABLE if HOLD_NAMES.get(name, name) in args.hold]
         result = calibrate(courses, nominal, nominal_extrinsics, hold=hold)
         table = comparison(result, nominal, nominal_extrinsics)
-        report = calibration_report(result, table, nominal, nominal_extrinsics)
-        _write_output(args.output, result)
+        noise = odometry_noise(result)
+        report = calibration_report(result, table, nominal, nominal_extrinsics) + \
+            noise_report(noise)
+        _write_output(args.output, result, noise)
         plots = write_plots(args.plot, table, os.path.basename(args.output)) \
-            if args.plot else []
+            + write_noise_plots(args.plot, result, noise) if args.plot else []
     except CommandError as error:
         parser.exit(2, 'calibrate: error: %s\n' % _one_line(error))
     except CalibrationError as error:
@@ -263,13 +275,111 @@ def calibration_report(result, table, nominal, nominal_extrinsics):
     return lines
 
 
-def _write_output(path, result):
+# What the noise model is checked against, side by side with it.
+ALTERNATIVES = (("amcl's default alphas (0.2)", AMCL_DEFAULT_ALPHAS, None),
+                ('fixed diagonal (1e-3 m^2, 1e-2 rad^2)', None, DEFAULT_POSE_COVARIANCE))
+NOISE_UNITS = {'along_variance_per_metre': 'm^2/m', 'across_variance_per_metre': 'm^2/m',
+               'heading_variance_per_metre': 'rad^2/m', 'heading_variance_per_radian': 'rad^2/rad',
+               'position_variance_per_radian': 'm^2/rad'}
+
+
+def odometry_noise(result):
+    """The NoiseEstimate of the calibrated odometry, or None without ground truth."""
+    if not any(course.ground_truth is not None for course in result.courses):
+        return None
+    return estimate_noise(result.courses, result.geometry, result.extrinsics, course_piece,
+                          ALTERNATIVES)
+
+
+def noise_report(estimate):
+    """Lines of the noise model: its terms, each bag's, the held-out checks."""
+    if estimate is None:
+        return ['', 'odometry noise: no ground truth; the params file gets the default model '
+                '(%s)' % ', '.join('%s %.3g' % item for item in DEFAULT_NOISE.as_dict().items())]
+    fit = estimate.fit
+    bags = list(estimate.per_bag)
+    lines = ['', 'odometry noise (variance growth; errors at amcl updates of 0.2 m or pi/6 '
+             'rad, %d updates, the ground truth\'s own noise taken out):' % fit.updates]
+    lines.append('%-30s %-9s %11s %11s  %s' % ('term', 'unit', 'estimate', '1-sigma',
+                                               '  '.join('%11s' % b for b in bags)))
+    for term, value in fit.noise.as_dict().items():
+        spread = estimate.spread.get(term)
+        alone = ['%11s' % ('held' if term in estimate.per_bag[b].held
+                           else '%.3g' % getattr(estimate.per_bag[b].noise, term)) for b in bags]
+        lines.append('%-30s %-9s %11.3g %11s  %s%s' % (
+            term, NOISE_UNITS[term], value, '-' if spread is None else '%.2g' % spread,
+            '  '.join(alone), ('  held: ' + fit.held[term]) if term in fit.held else ''))
+    lines.append('(1-sigma: the spread of the bags\' own estimates, where two or more show '
+                 'the term)')
+    alphas = fit.noise.amcl_alphas()
+    lines.append('amcl (omni-corrected): ' + ', '.join('%s %.3g' % (key, alphas[key])
+                                                       for key in sorted(alphas)
+                                                       if key.startswith('odom_alpha')))
+    for parts, checks in estimate.holdout.items():
+        lines += ['', 'held out: each bag cut at standstills into %d, each part checked with the '
+                  'model of all the others (%d amcl updates):' % (parts,
+                                                                 estimate.holdout_updates[parts]),
+                  '%-40s %23s %12s %12s' % ('noise figures', 'normalised RMS a/c/h',
+                                            'in 95% ell.', 'sigma/error')]
+        for check in checks:
+            lines.append('%-40s %23s %11.1f%% %12.2f' % (
+                check.label, '%.2f / %.2f / %.2f' % check.normalised_rms, 100 * check.inside,
+                check.sigma_ratio))
+    lines += ['  ' + note for note in estimate.notes]
+    return lines
+
+
+def write_noise_plots(directory, result, estimate, every=10.0):
+    """``BAG_noise.png`` per bag with ground truth: the noise model's normalised errors and
+    the odometry with its 95 % ellipses every ``every`` s; the paths written."""
+    if estimate is None:
+        return []
+    from project1.plotting import plot_noise_consistency
+    from project1.evaluation import evaluate, odometry_trajectory
+    from .noise import METHOD, amcl_updates, ellipse_consistency, model_sigmas
+    written = []
+    for course in result.courses:
+        if course.ground_truth is None:
+            continue
+        model = estimate.fit.noise
+        updates = amcl_updates(course, result.geometry, result.extrinsics)
+        sigmas = model_sigmas(model, updates)
+        normalised = [error / (sigma ** 2 + truth) ** 0.5 for error, sigma, truth in zip(
+            (updates.along, updates.across, updates.heading), sigmas,
+            (updates.truth_position, updates.truth_across, updates.truth_heading))]
+        check = ellipse_consistency(course, result.geometry, result.extrinsics, model)
+        evaluation = evaluate(odometry_trajectory(course.stamps, course.ticks, result.geometry,
+                                                  METHOD), course.ground_truth,
+                              result.extrinsics)
+        marks = np.unique(np.searchsorted(check.times, np.arange(check.times[0],
+                                                                 check.times[-1], every)))
+        centres = np.stack([evaluation.truth_x + evaluation.error_x,
+                            evaluation.truth_y + evaluation.error_y], axis=1)[marks]
+        name = os.path.splitext(os.path.basename(course.name))[0]
+        try:
+            written.append(plot_noise_consistency(
+                os.path.join(directory, '%s_noise.png' % name), course.name, updates.stamps,
+                normalised, check.times, evaluation.truth_x, evaluation.truth_y,
+                evaluation.path_x, evaluation.path_y, check.covariances[marks], centres))
+        except OSError as error:
+            raise CommandError('cannot write plots in %s: %s'
+                               % (directory, error.strerror or error))
+    return written
+
+
+def _write_output(path, result, noise=None):
     estimated = ', '.join(_listed(name) for name in result.estimated)
     held = ', '.join(_listed(name) for name, e in result.estimates.items() if e.held)
+    model = DEFAULT_NOISE if noise is None else noise.fit.noise
     try:
         write_params_file(path, result.geometry, result.extrinsics, comment=(
             'robot parameters calibrated by: rosrun project1_calibration calibrate %s\n'
-            'estimated: %s\nheld: %s' % (' '.join(c.name for c in result.courses),
-                                         estimated, held)))
+            'estimated: %s\nheld: %s\nodometry_noise: %s; amcl: its omni-corrected alphas at '
+            'update_min_d 0.2 m, update_min_a pi/6' % (
+                ' '.join(c.name for c in result.courses), estimated, held,
+                'the default model (no ground truth)' if noise is None else
+                'estimated from the ground truth' + (
+                    '' if not noise.fit.held else ' (held at the default: %s)'
+                    % ', '.join(sorted(noise.fit.held))))), noise=model)
     except OSError as error:
         raise CommandError('cannot write %s: %s' % (path, error.strerror or error))

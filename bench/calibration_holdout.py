@@ -19,21 +19,10 @@ from project1.bag_io import POSE_TOPIC, WHEEL_TOPIC
 from project1.integration import IntegrationMethod
 from project1_calibration.batch import calibrate, course_evaluations, course_piece
 from project1_calibration.cli import read_bags
+from project1_calibration.noise import rest_cuts
 
 REPO_ROOT = pathlib.Path(__file__).resolve().parent.parent
 DEFAULT_BAGS = [REPO_ROOT.parent / 'shared' / 'bags' / name for name in ('bag1.bag', 'bag2.bag')]
-
-
-def rest_cuts(course, parts):
-    """Wheel stamps, near each k/parts of the bag, at which no wheel turns."""
-    still = np.flatnonzero(np.all(np.diff(course.ticks, axis=0) == 0.0, axis=1))
-    if len(still) == 0:
-        raise ValueError('%s: the robot never stands still, so it cannot be cut' % course.name)
-    cuts = [course.stamps[0]]
-    for k in range(1, parts):
-        target = course.stamps[0] + k * course.duration / parts
-        cuts.append(course.stamps[still[np.argmin(np.abs(course.stamps[still] - target))]])
-    return cuts + [course.stamps[-1]]
 
 
 def holdout(courses, parts):

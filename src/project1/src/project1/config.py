@@ -74,30 +74,28 @@ def joint_names(name, value):
     return tuple(value)
 
 
-def covariance_diagonal(name, value):
-    """Six finite positive variances (x, y, z, roll, pitch, yaw)."""
+def _variances(name, value, count, positive, words):
     try:
         values = tuple(float(v) for v in value)
-        accepted = (not isinstance(value, (str, bytes)) and len(values) == 6
-                    and all(math.isfinite(v) and v > 0.0 for v in values))
+        accepted = (not isinstance(value, (str, bytes)) and len(values) == count
+                    and all(math.isfinite(v) and (v > 0.0 if positive else v >= 0.0)
+                            for v in values))
     except (TypeError, ValueError):
         accepted = False
     if not accepted:
-        _refuse(name, 'a list of six finite positive variances', value)
+        _refuse(name, words, value)
     return values
+
+
+def covariance_diagonal(name, value):
+    """Six finite positive variances (x, y, z, roll, pitch, yaw)."""
+    return _variances(name, value, 6, True, 'a list of six finite positive variances')
 
 
 def initial_covariance_diagonal(name, value):
     """Three finite variances of at least 0: x, y, yaw."""
-    try:
-        values = tuple(float(v) for v in value)
-        accepted = (not isinstance(value, (str, bytes)) and len(values) == 3
-                    and all(math.isfinite(v) and v >= 0.0 for v in values))
-    except (TypeError, ValueError):
-        accepted = False
-    if not accepted:
-        _refuse(name, 'a list of three finite variances of at least 0 (x, y, yaw)', value)
-    return values
+    return _variances(name, value, 3, False,
+                      'a list of three finite variances of at least 0 (x, y, yaw)')
 
 
 def noise_model(name, value):

@@ -111,3 +111,32 @@ def test_a_pipelines_outputs_through_both_paths():
         messages.fill(output)
         messages.odom.header.seq = k + 1
         assert wire.odom(k + 1, output) == serialised(messages.odom)
+
+
+def test_the_message_type_constants_are_the_installed_classes():
+    from geometry_msgs.msg import PoseStamped, TwistStamped
+    from nav_msgs.msg import Odometry
+    from tf2_msgs.msg import TFMessage
+    from project1 import message_types
+    from project1.msg import WheelSpeed
+    for constant, cls in ((message_types.ODOMETRY, Odometry),
+                          (message_types.TF_MESSAGE, TFMessage),
+                          (message_types.TWIST_STAMPED, TwistStamped),
+                          (message_types.WHEEL_SPEED, WheelSpeed),
+                          (message_types.JOINT_STATE, JointState),
+                          (message_types.POSE_STAMPED, PoseStamped)):
+        assert (constant._type, constant._md5sum, constant._full_text) == \
+            (cls._type, cls._md5sum, cls._full_text), \
+            'regenerate with scripts/generate_message_types.py'
+
+
+def test_odometry_from_bag_imports_neither_genpy_nor_numpy():
+    """Its start-up is part of every run: the generated message classes (genpy, and numpy
+    through it) are not on its path."""
+    import subprocess
+    import sys
+    code = ('import sys, project1.offline; '
+            'print(sorted(m for m in ("genpy", "numpy", "yaml", "rospy") if m in sys.modules))')
+    result = subprocess.run([sys.executable, '-c', code], stdout=subprocess.PIPE, check=True,
+                            universal_newlines=True)
+    assert result.stdout.strip() == '[]'

@@ -8,17 +8,16 @@ through project1.rawbag (the streaming reader; rosbag's API for the bags it leav
 ``write_course_bag`` writes a simulated recording (project1.simulator) in that format.
 """
 
+from __future__ import annotations
+
 import math
 from dataclasses import dataclass
 from typing import Optional
 
-import numpy as np
-import genpy
-from geometry_msgs.msg import PoseStamped
-from sensor_msgs.msg import JointState
-
 from .frames import yaw_from_quaternion
 from .kinematics import WHEELS
+from .lazy_numpy import np
+from .message_types import JOINT_STATE, POSE_STAMPED
 from .odometry import Skip, WheelReader
 from .pipeline import seconds
 from .wire import JointStateReader, WireError
@@ -187,9 +186,9 @@ def read_course_bag(path, wheel_topic=WHEEL_TOPIC, pose_topic=POSE_TOPIC,
         types = bag.topic_types()
         check_topic(path, types, wheel_topic, WHEEL_TYPE, required=True)
         has_pose = check_topic(path, types, pose_topic, POSE_TYPE, required=False)
-        check_definition(path, bag, wheel_topic, JointState)
+        check_definition(path, bag, wheel_topic, JOINT_STATE)
         if has_pose:
-            check_definition(path, bag, pose_topic, PoseStamped)
+            check_definition(path, bag, pose_topic, POSE_STAMPED)
         wanted = [wheel_topic] + ([pose_topic] if has_pose else [])
         joint_states = JointStateReader()
         for message in bag.messages(wanted, progress):
@@ -199,7 +198,7 @@ def read_course_bag(path, wheel_topic=WHEEL_TOPIC, pose_topic=POSE_TOPIC,
                 except WireError:
                     wheels.skipped[UNDECODABLE] = wheels.skipped.get(UNDECODABLE, 0) + 1
             else:
-                poses.add(decode_message(path, message, PoseStamped))
+                poses.add(decode_message(path, message, _pose_stamped()))
     if not wheels.stamps:
         raise no_usable_messages(path, wheel_topic, wheels.skipped)
     skipped = dict(wheels.skipped)
@@ -209,11 +208,20 @@ def read_course_bag(path, wheel_topic=WHEEL_TOPIC, pose_topic=POSE_TOPIC,
     return CourseData(str(path), wheels.series(), ground_truth, skipped)
 
 
+def _pose_stamped():
+    # genpy's message classes, imported where messages are decoded or built: their import
+    # (genpy, numpy) is not for tools that only need this module's names and checks
+    from geometry_msgs.msg import PoseStamped
+    return PoseStamped
+
+
 def _time(seconds):
+    import genpy
     return genpy.Time.from_sec(float(seconds))
 
 
 def _wheel_messages(recording):
+    from sensor_msgs.msg import JointState
     for seq, (stamp, ticks, rpm) in enumerate(zip(recording.wheel_stamps,
                                                   recording.wheel_position,
                                                   recording.wheel_velocity)):
@@ -228,6 +236,7 @@ def _wheel_messages(recording):
 
 
 def _pose_messages(recording):
+    PoseStamped = _pose_stamped()
     for seq, (stamp, receive, position, orientation) in enumerate(zip(
             recording.gt_stamps, recording.gt_true_times, recording.gt_position,
             recording.gt_orientation)):

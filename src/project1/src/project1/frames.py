@@ -6,7 +6,7 @@ A planar pose is (x, y, theta). Functions accept floats or numpy arrays element-
 import math
 from dataclasses import dataclass, fields
 
-import numpy as np
+from .lazy_numpy import np
 
 
 def yaw_from_quaternion(x, y, z, w):

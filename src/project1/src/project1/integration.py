@@ -12,7 +12,7 @@ whole sequence of steps at once with the same step function (calibration, evalua
 import enum
 import math
 
-import numpy as np
+from .lazy_numpy import np
 
 
 class IntegrationMethod(enum.IntEnum):
@@ -41,12 +41,12 @@ class IntegrationMethod(enum.IntEnum):
 
 def _advance(x, y, theta, dx_body, dy_body, heading, dtheta):
     """Moves by a body-frame displacement expressed at ``heading``."""
-    if np.ndim(heading):  # whole trajectories at once (project1.evaluation)
-        c = np.cos(heading)
-        s = np.sin(heading)
-    else:                 # one step of the node: math's functions are 10x cheaper
+    if isinstance(heading, (int, float)):  # a step of the node: math is 10x cheaper
         c = math.cos(heading)
         s = math.sin(heading)
+    else:                           # whole trajectories at once (project1.evaluation)
+        c = np.cos(heading)
+        s = np.sin(heading)
     return x + dx_body * c - dy_body * s, y + dx_body * s + dy_body * c, theta + dtheta
 
 
@@ -71,13 +71,14 @@ def _turn_series(a):
     return 1.0 - a2 / 6.0 + a2 * a2 / 120.0, a / 2.0 - a * a2 / 24.0 + a * a2 * a2 / 720.0
 
 
-def _turn_closed_form(a, sin=np.sin, cos=np.cos):
+def _turn_closed_form(a, sin=None, cos=None):
+    sin, cos = sin or np.sin, cos or np.cos
     return sin(a) / a, (1.0 - cos(a)) / a
 
 
 def _turn_factors(a):
     """sin(a)/a and (1 - cos a)/a, for a float or element-wise for an array."""
-    if np.ndim(a) == 0:  # the per-message path stays a few scalar operations
+    if isinstance(a, (int, float)):  # the per-message path: a few scalar operations
         return _turn_series(a) if abs(a) < _SERIES_LIMIT else \
             _turn_closed_form(a, math.sin, math.cos)
     small = np.abs(a) < _SERIES_LIMIT

@@ -29,19 +29,13 @@ import os
 import sys
 from dataclasses import dataclass, field
 
-from geometry_msgs.msg import TwistStamped
-from nav_msgs.msg import Odometry
-from sensor_msgs.msg import JointState
-from tf2_msgs.msg import TFMessage
-
-from project1.msg import WheelSpeed
-
 from .bag_io import WHEEL_TOPIC, WHEEL_TYPE, CourseBagError, check_definition, check_topic, \
     no_usable_messages
 from .config import OdometryNodeConfig
 from .frames import GroundTruthExtrinsics
 from .integration import IntegrationMethod
 from .kinematics import RobotGeometry
+from .message_types import JOINT_STATE, ODOMETRY, TF_MESSAGE, TWIST_STAMPED, WHEEL_SPEED
 from .odometry import Event, Pose2D, VelocitySource
 from .pipeline import OdometryPipeline
 from .params_file import load_noise_model, load_params_file
@@ -55,8 +49,8 @@ ODOM_TOPIC = '/odom'
 CMD_VEL_TOPIC = '/cmd_vel'
 WHEELS_RPM_TOPIC = '/wheels_rpm'
 TF_TOPIC = '/tf'
-OUTPUT_TYPES = {ODOM_TOPIC: Odometry, TF_TOPIC: TFMessage, CMD_VEL_TOPIC: TwistStamped,
-                WHEELS_RPM_TOPIC: WheelSpeed}
+OUTPUT_TYPES = {ODOM_TOPIC: ODOMETRY, TF_TOPIC: TF_MESSAGE, CMD_VEL_TOPIC: TWIST_STAMPED,
+                WHEELS_RPM_TOPIC: WHEEL_SPEED}
 # ns of bag time the output is held back to be written in time order: an output's bag time
 # is its input's header stamp, a little before the input's own record time.
 REORDER_WINDOW = 10 * 1000000000
@@ -193,7 +187,7 @@ def odometry_from_bag(in_path, out_path, config, wheel_topic=WHEEL_TOPIC, progre
     with open_raw_bag(in_path) as bag:
         check_topic(in_path, {c.topic: c.datatype for c in bag.connections}, wheel_topic,
                     WHEEL_TYPE, required=True)
-        check_definition(in_path, bag, wheel_topic, JointState)
+        check_definition(in_path, bag, wheel_topic, JOINT_STATE)
         replaced = {id(c): _replaced(c, config) for c in bag.connections}
         make_writer = bag_writer_for(bag, out_path, storage)
         try:
@@ -245,6 +239,7 @@ def _odometry_transform(config):
     frames = (config.odom_frame, config.base_frame)
 
     def replaced(message):
+        from tf2_msgs.msg import TFMessage  # only for a ROS 2 input's /tf
         msg = TFMessage()
         try:
             msg.deserialize(bytes(message.data))

@@ -15,8 +15,6 @@ namespace by a launch file; its ``odom_alpha`` values must be finite numbers of 
 
 import math
 
-import yaml
-
 from .frames import GroundTruthExtrinsics
 from .kinematics import RobotGeometry
 from .odometry_noise import AMCL_SECTION, NOISE_SECTION, OdometryNoise
@@ -91,6 +89,7 @@ def parse_noise(data, source='parameters'):
 
 
 def _read(path):
+    import yaml  # (only when a params file is read: not on the offline tools' plain path)
     try:
         with open(path) as stream:
             return yaml.safe_load(stream)
@@ -122,6 +121,7 @@ def params_document(geometry, extrinsics=None, noise=None):
 
 
 def write_params_file(path, geometry, extrinsics=None, comment=None, noise=None):
+    import yaml
     text = yaml.safe_dump(params_document(geometry, extrinsics, noise), default_flow_style=False,
                           sort_keys=False)
     with open(path, 'w') as stream:

@@ -53,14 +53,19 @@ def build_long_bag(bags, target_bytes, out):
 
 
 def run(path, out):
-    """(wall s, peak resident MB) of odometry_from_bag IN --output OUT as a process."""
+    """(wall s, peak resident MB) of odometry_from_bag IN --output OUT as a process.
+
+    Measured by /usr/bin/time: a child forked from this (large) process would count this
+    one's memory too, before its exec."""
     started = time.perf_counter()
-    process = subprocess.Popen([sys.executable, str(COMMAND), str(path), '--output', str(out)],
-                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    _, status, usage = os.wait4(process.pid, 0)
-    if status != 0:
+    result = subprocess.run(['/usr/bin/time', '-f', 'maxrss %M', sys.executable, str(COMMAND),
+                             str(path), '--output', str(out)], stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE, universal_newlines=True)
+    wall = time.perf_counter() - started
+    if result.returncode != 0:
         raise SystemExit('offline_memory: odometry_from_bag failed on %s' % path)
-    return time.perf_counter() - started, usage.ru_maxrss / 1024.0
+    kilobytes = [line for line in result.stderr.splitlines() if line.startswith('maxrss ')]
+    return wall, int(kilobytes[-1].split()[1]) / 1024.0
 
 
 def measure(gigabytes=1.0, work_dir='/tmp/offline_memory', bags=DEFAULT_BAGS):

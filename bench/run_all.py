@@ -163,6 +163,17 @@ HISTORY = [
     'at most 2.4 mm and 3.8 mrad (0.7 mrad of it the start heading) against bounds of 4.3 mm '
     '(Euler 5.6 mm) and 4.8 mrad; `tests/ros/test_simulated_bag.py` (freestyle, seed 11, '
     '24 s, Euler, 1.9 m of path) 2.1 mm and 2.0 mrad against 5.1 mm and 7.7 mrad.',
+    '- The node\'s hot path, 2026-12-16 (bench/live_throughput.py --rates 20, repeated on '
+    'this shared machine): 512-536 us of node CPU per wheel message before the work; the '
+    'self-connection on cmd_vel removed and decoding into reused messages: 315-331 us; '
+    'batched connection writes (rospy_internals.batch_writes): 259-305 us in most runs, but '
+    '335-434 us in others on an idle machine (with nothing else running the writer threads '
+    'wake for every single message, so batches stay small); at 50-400x 148-179 us. The '
+    'original C++ node, measured the same way on this machine: 291-308 us.',
+    '- odometry_from_bag on bag2 (103 s): 0.6 s direct and ~1.0 s through rosrun before; '
+    'project1.wire (no genpy objects), a merge instead of a sort, math instead of numpy per '
+    'step, and no genpy/numpy/yaml import on its path: 0.33 s direct (316x); through rosrun '
+    '0.55-0.79 s (130-190x): rosrun itself takes 0.2-0.33 s (two catkin_find runs, a find).',
 ]
 
 

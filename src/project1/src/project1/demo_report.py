@@ -61,7 +61,8 @@ def main(argv=None):
     try:
         extrinsics = (load_params_file(args.params)[1] if args.params
                       else GroundTruthExtrinsics())
-        inputs = message_counts(args.input)[0].get(WHEEL_TOPIC, 0)
+        input_counts = message_counts(args.input)[0]
+        inputs = input_counts.get(WHEEL_TOPIC, 0)
         recorded, last_odom = message_counts(args.recorded)
         if last_odom is None:
             raise ValueError('%s has no %s: the odometry node published nothing (see its '
@@ -88,6 +89,12 @@ def main(argv=None):
     lost = inputs - recorded.get(ODOM_TOPIC, 0)
     print('odometry lost: %d of %d' % (lost, inputs) if lost else
           'odometry: one /odom per input message, none lost')
+    played, kept = input_counts.get(POSE_TOPIC, 0), recorded.get(POSE_TOPIC, 0)
+    if kept < played:
+        # the recorder's loss, not the node's: the figures below use the poses it kept
+        print('note: the recording has %d of the bag\'s %d %s messages (rosbag record '
+              'dropped %d): the errors below are over those it kept'
+              % (kept, played, POSE_TOPIC, played - kept))
     pose = last_odom.pose.pose
     q = pose.orientation
     print('final pose (odom): x %.4f m, y %.4f m, theta %.4f rad'

@@ -1,0 +1,50 @@
+"""demo_report (what `make demo` prints): counts in and out, and a recording that lost
+ground truth says so instead of giving other figures without a word."""
+
+import pytest
+
+from project1 import demo_report, offline, rawbag
+from project1.bag_io import write_course_bag
+from project1.config import OdometryNodeConfig
+from project1.simulator import SimulationConfig, simulate
+
+
+@pytest.fixture(scope='module')
+def bags(tmp_path_factory):
+    """(input bag, the node's outputs recorded with it: odometry_from_bag's output)."""
+    directory = tmp_path_factory.mktemp('demo')
+    played = str(directory / 'played.bag')
+    write_course_bag(played, simulate(SimulationConfig(duration=8.0, seed=5)))
+    recorded = str(directory / 'recorded.bag')
+    offline.odometry_from_bag(played, recorded, OdometryNodeConfig())
+    return played, recorded
+
+
+def report(capsys, *argv):
+    demo_report.main([str(a) for a in argv])
+    return capsys.readouterr().out.splitlines()
+
+
+def test_a_complete_recording(bags, capsys):
+    played, recorded = bags
+    lines = report(capsys, played, recorded, '--label', "the node's /odom (nominal, Euler)")
+    with rawbag.open_raw_bag(played) as bag:
+        wheels = sum(1 for _ in bag.messages(['/wheel_states']))
+    assert 'messages in : %d /wheel_states' % wheels in lines
+    assert 'odometry: one /odom per input message, none lost' in lines
+    assert not any(line.startswith('note:') for line in lines)
+    assert any("the node's /odom (nominal, Euler)" in line for line in lines)
+
+
+def test_ground_truth_the_recorder_dropped_is_said(bags, capsys, tmp_path):
+    played, recorded = bags
+    with rawbag.open_raw_bag(recorded) as bag:
+        messages = list(bag.messages())
+    poses = [k for k, m in enumerate(messages) if m.connection.topic == '/robot/pose']
+    dropped = set(poses[100:130])
+    thinner = str(tmp_path / 'thinner.bag')
+    rawbag.write_bag(thinner, [m for k, m in enumerate(messages) if k not in dropped])
+    lines = report(capsys, played, thinner)
+    assert ("note: the recording has %d of the bag's %d /robot/pose messages (rosbag record "
+            "dropped 30): the errors below are over those it kept"
+            % (len(poses) - 30, len(poses))) in lines

@@ -32,3 +32,22 @@ def command_stderr(stderr):
         return stderr
     return ''.join(line for line in stderr.splitlines(True)
                    if not line.startswith(ROSBAG_WITHOUT_ROSLZ4))
+
+
+PROGRESS_PREFIXES = ('reading ', 'odometry ', 'writing ')
+
+
+def run_main(main, argv):
+    """(exit status) of a command's ``main(argv)``: 0, or its SystemExit code."""
+    try:
+        main([str(a) for a in argv])
+        return 0
+    except SystemExit as exit_:
+        return exit_.code
+
+
+def split_progress(err, prefixes=PROGRESS_PREFIXES):
+    """(stderr lines that are not progress lines, the progress lines)."""
+    lines = err.splitlines()
+    progress = [line for line in lines if line.startswith(prefixes)]
+    return [line for line in lines if not line.startswith(prefixes)], progress

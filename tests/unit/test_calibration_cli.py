@@ -10,7 +10,7 @@ import pytest
 import rosbag
 import yaml
 
-from conftest import course_bag
+from conftest import course_bag, run_main, split_progress
 from project1 import evaluate_bag
 from project1.bag_io import read_course_bag, write_course_bag
 from project1.integration import IntegrationMethod
@@ -26,16 +26,12 @@ from test_evaluate_cli import table
 
 
 def run(main, argv, capsys):
-    """(exit status, stdout, stderr without the progress lines) of a command's main()."""
-    try:
-        main([str(a) for a in argv])
-        status = 0
-    except SystemExit as exit_:
-        status = exit_.code
+    """(exit status, stdout, stderr without the progress lines, the reading progress lines)
+    of a command's main()."""
+    status = run_main(main, argv)
     out, err = capsys.readouterr()
-    progress = [line for line in err.splitlines() if line.startswith('reading ')]
-    return status, out, '\n'.join(line for line in err.splitlines()
-                                  if line not in progress), progress
+    lines, progress = split_progress(err, ('reading ',))
+    return status, out, '\n'.join(lines), progress
 
 
 @pytest.fixture(scope='module')

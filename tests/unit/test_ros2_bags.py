@@ -28,7 +28,7 @@ from geometry_msgs.msg import PoseStamped, TransformStamped
 from sensor_msgs.msg import JointState
 from tf2_msgs.msg import TFMessage
 
-from conftest import course_bag
+from conftest import course_bag, run_main, split_progress
 from testsupport.course_bags import REPO_ROOT
 from testsupport.rosbags_support import RosbagsMissing, require_rosbags
 from project1 import evaluate_bag, offline, simulator
@@ -217,15 +217,9 @@ def figures(report):
 
 def run(main, argv, capsys):
     """(exit status, stdout, stderr lines without progress lines) of a command's main()."""
-    try:
-        main([str(a) for a in argv])
-        status = 0
-    except SystemExit as exit_:
-        status = exit_.code
+    status = run_main(main, argv)
     out, err = capsys.readouterr()
-    lines = [line for line in err.splitlines()
-             if not line.startswith(('reading ', 'odometry ', 'writing '))]
-    return status, out, lines
+    return status, out, split_progress(err)[0]
 
 
 def test_calibrate_takes_ros1_and_ros2_bags_in_one_call(bags, tmp_path, capsys):

@@ -32,11 +32,6 @@ def set_stamp(time, stamp):
     time.secs, time.nsecs = divmod(stamp, NANOSECONDS)
 
 
-def covariance_matrix(diagonal):
-    """The row-major 6x6 matrix with ``diagonal`` (six variances, checked by config)."""
-    return covariance_template(diagonal)
-
-
 class OdometryMessages:
     """odom (pose and body twist), cmd_vel (the body twist) and the odom -> base_link TF.
 
@@ -49,8 +44,8 @@ class OdometryMessages:
         self.odom = Odometry()
         self.odom.header.frame_id = odom_frame
         self.odom.child_frame_id = base_frame
-        self.odom.pose.covariance = covariance_matrix(pose_covariance)
-        self.odom.twist.covariance = covariance_matrix(twist_covariance)
+        self.odom.pose.covariance = covariance_template(pose_covariance)
+        self.odom.twist.covariance = covariance_template(twist_covariance)
         self.twist = TwistStamped()
         self.twist.header.frame_id = base_frame
         self.twist.twist = self.odom.twist.twist  # one twist object, filled once

@@ -86,7 +86,6 @@ class BagOutputs:
         self.wire = OutputWriter(config.odom_frame, config.base_frame,
                                  config.pose_covariance_diagonal,
                                  config.twist_covariance_diagonal)
-        self.publish_tf = config.publish_tf
         self.connections = {topic: output_connection(topic, msg_type)
                             for topic, msg_type in OUTPUT_TYPES.items()
                             if config.publish_tf or topic != TF_TOPIC}

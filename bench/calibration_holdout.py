@@ -11,71 +11,45 @@ come to a recording the calibration has not seen.
 """
 
 import argparse
+import math
 import pathlib
 import sys
 import numpy as np
 
 from project1.bag_io import POSE_TOPIC, WHEEL_TOPIC
 from project1.integration import IntegrationMethod
-from project1_calibration.batch import calibrate, course_evaluations, course_piece
+from project1.progress import ProgressLine
+from project1_calibration.batch import course_evaluations
 from project1_calibration.cli import read_bags
-from project1_calibration.noise import rest_cuts
+from project1_calibration.holdout import leave_one_out, recording_sigmas
 
 REPO_ROOT = pathlib.Path(__file__).resolve().parent.parent
 DEFAULT_BAGS = [REPO_ROOT.parent / 'shared' / 'bags' / name for name in ('bag1.bag', 'bag2.bag')]
-
-
-def holdout(courses, parts):
-    """[(piece name, RMSE m, calibrated geometry)] of every piece evaluated with the
-    calibration of the rest (progress on stderr)."""
-    pieces = []
-    for course in courses:
-        cuts = rest_cuts(course, parts)
-        pieces.append([course_piece(course, a, b, name='%s part %d/%d'
-                                    % (course.name, k + 1, parts))
-                       for k, (a, b) in enumerate(zip(cuts[:-1], cuts[1:]))])
-    results = []
-    for k, bag_pieces in enumerate(pieces):
-        for j, test in enumerate(bag_pieces):
-            print('calibration_holdout: %s' % test.name, file=sys.stderr, flush=True)
-            train = [p for other, others in enumerate(pieces) if other != k for p in others]
-            before, after = bag_pieces[:j], bag_pieces[j + 1:]
-            base = courses[k]
-            for run in (before, after):
-                if run:
-                    train.append(course_piece(base, run[0].stamps[0], run[-1].stamps[-1],
-                                              name=base.name + ' rest'))
-            result = calibrate(train)
-            evaluation = course_evaluations(test, result.geometry, result.extrinsics,
-                                            (IntegrationMethod.RK,))[IntegrationMethod.RK]
-            results.append((test.name, evaluation.rmse, result.geometry))
-    return results
-
-
-def jackknife_sigma(values):
-    """The jackknife standard error of an estimate from its leave-one-out values: how far
-    the estimate moves when one part of the data is replaced by another, not how well the
-    fit's residuals pin it down."""
-    values = np.asarray(values, dtype=float)
-    n = len(values)
-    return float(np.sqrt((n - 1) / n * np.sum((values - values.mean()) ** 2)))
 
 
 def report_lines(courses, parts_list=(2, 3)):
     lines = []
     for parts in parts_list:
         lines.append('held-out parts: each bag cut into %d at standstills' % parts)
-        results = holdout(courses, parts)
-        for name, rmse, geometry in results:
+        held_out = leave_one_out(courses, parts, progress=ProgressLine(
+            'calibration_holdout: calibrations without one part of %d' % parts))
+        rmse = []
+        for h in held_out:
+            evaluation = course_evaluations(h.piece, h.result.geometry, h.result.extrinsics,
+                                            (IntegrationMethod.RK,))[IntegrationMethod.RK]
+            rmse.append(evaluation.rmse)
             lines.append('  %-28s RMSE %.4f m (calibrated on the rest: r %.5f m, l+w %.4f m)'
-                         % (name, rmse, geometry.wheel_radius, geometry.half_size_sum))
-        rmse = np.array([result[1] for result in results])
+                         % (h.piece.name, evaluation.rmse, h.result.geometry.wheel_radius,
+                            h.result.geometry.half_size_sum))
+        rmse = np.array(rmse)
         lines.append('  mean RMSE %.4f m, RMS %.4f m, max %.4f m over %d parts'
                      % (rmse.mean(), np.sqrt(np.mean(rmse ** 2)), rmse.max(), len(rmse)))
+        spread = recording_sigmas(held_out, ('wheel_radius', 'half_size_sum'), parts)
         lines.append('  1-sigma between recordings (jackknife over the %d leave-one-part-out '
                      'calibrations): r %.6f m, l+w %.5f m' % (
-                         len(results), jackknife_sigma([g.wheel_radius for _, _, g in results]),
-                         jackknife_sigma([g.half_size_sum for _, _, g in results])))
+                         spread.calibrations, spread.sigmas.get('wheel_radius', math.nan),
+                         spread.sigmas.get('half_size_sum', math.nan)))
+        lines += ['  ' + note for note in spread.notes]
     return lines
 
 

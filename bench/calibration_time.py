@@ -19,10 +19,12 @@ import time
 REPO_ROOT = pathlib.Path(__file__).resolve().parent.parent
 DEFAULT_BAGS = [REPO_ROOT.parent / 'shared' / 'bags' / name for name in ('bag1.bag', 'bag2.bag')]
 COMMAND = REPO_ROOT / 'src' / 'project1_calibration' / 'nodes' / 'calibrate'
-# calibrate's closing line, e.g. "calibrated 2 bag(s) in 0.86 s (reading 0.60 s, trajectory
-# fit 0.21 s: 10 iterations, 80 residual evaluations)"
+# calibrate's closing line, e.g. "calibrated 2 bag(s) in 6.72 s (reading 0.30 s, trajectory
+# fit 1.07 s: 13 iterations, 76 residual evaluations; 4 calibrations for the 1-sigma between
+# recordings 4.41 s)"
 SUMMARY = re.compile(r'calibrated (\d+) bag\(s\) in ([\d.]+) s \(reading ([\d.]+) s, '
-                     r'trajectory fit ([\d.]+) s: (\d+) iterations, (\d+) ([a-z ]+)\)')
+                     r'trajectory fit ([\d.]+) s: (\d+) iterations, (\d+) ([a-z ]+); '
+                     r'(\d+) calibrations for the 1-sigma between recordings ([\d.]+) s\)')
 
 
 def measure(bags=DEFAULT_BAGS, repeats=3):
@@ -43,7 +45,8 @@ def measure(bags=DEFAULT_BAGS, repeats=3):
                       'command': float(match.group(2)), 'reading': float(match.group(3)),
                       'fit': float(match.group(4)), 'iterations': int(match.group(5)),
                       'evaluations': int(match.group(6)), 'evaluated': match.group(7),
-                      'summary': match.group(0)}
+                      'spread_calibrations': int(match.group(8)),
+                      'spread': float(match.group(9)), 'summary': match.group(0)}
             if best is None or wall < best['wall']:
                 best = result
     best['repeats'] = repeats
@@ -53,10 +56,11 @@ def measure(bags=DEFAULT_BAGS, repeats=3):
 def report_lines(figures):
     return ['calibrate %d bags: %.2f s wall (python3 start-up included); the command reports: '
             '%.2f s = reading %.2f s + trajectory fit %.2f s (%d iterations, %d %s) '
-            '+ the rest; best of %d' % (
-                figures['bags'], figures['wall'], figures['command'], figures['reading'],
-                figures['fit'], figures['iterations'], figures['evaluations'],
-                figures['evaluated'], figures['repeats'])]
+            '+ %d calibrations for the 1-sigma between recordings %.2f s + the rest; best of %d'
+            % (figures['bags'], figures['wall'], figures['command'], figures['reading'],
+               figures['fit'], figures['iterations'], figures['evaluations'],
+               figures['evaluated'], figures['spread_calibrations'], figures['spread'],
+               figures['repeats'])]
 
 
 def main(argv=None):

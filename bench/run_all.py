@@ -174,6 +174,21 @@ HISTORY = [
     'project1.wire (no genpy objects), a merge instead of a sort, math instead of numpy per '
     'step, and no genpy/numpy/yaml import on its path: 0.33 s direct (316x); through rosrun '
     '0.55-0.79 s (130-190x): rosrun itself takes 0.2-0.33 s (two catkin_find runs, a find).',
+    '- The ground truth\'s yaw noise in the noise model, 2026-12-17: measured from the second '
+    'differences of consecutive samples alone (bag1 0.0116 rad, bag2 0.0098 rad), bag2\'s '
+    'heading_variance_per_metre came out 0.00129 rad^2/m against bag1\'s 0.000121, and over '
+    'the held-out thirds the ellipses were 3.40 times the errors (98.5 % inside). Consecutive '
+    'updates\' heading errors were anti-correlated (lag-1 -0.58 in bag2, -0.35 in bag1), and '
+    'bag2\'s yaw scatters by 0.016 rad while the robot stands. Measured at the updates\' '
+    'scale from single updates and pairs (noise.endpoint_yaw_variance): 0.0104 and 0.0145 '
+    'rad; the per-metre heading terms 8.4e-5 and 3.8e-4; thirds 2.62 (98.1 %), halves 1.11 '
+    '(96.1 %). Runs of up to 4 or 8 updates instead of 2 read the simulated slip\'s heading '
+    'term 25-29 % low (single updates and pairs: 8 % low); the lag-1 covariance alone left '
+    '80.3 % inside the ellipses over the halves.',
+    '- The 1-sigma between recordings (holdout.recording_sigmas), 2026-12-17: with the other '
+    'bags cut into parts as well (as bench/calibration_holdout.py did before), the halves\' '
+    'jackknife gave r 0.000107 m and l+w 0.00073 m; with the other bags whole, as the '
+    'calibration sees them, r 0.000120 m and l+w 0.0030 m (thirds: 0.000121, 0.0026).',
 ]
 
 

@@ -201,6 +201,8 @@ def test_too_little_motion(sim_bags, tmp_path, capsys):
     ('not a bag', ['NOTABAG', '--output', 'OUT'], 'not a readable bag'),
     ('unwritable output', ['BAG', '--output', '/nonexistent/dir/p.yaml'], 'cannot write'),
     ('bad initial file', ['BAG', '--output', 'OUT', '--initial', 'NOTABAG'], 'not valid YAML'),
+    ('one part', ['BAG', '--output', 'OUT', '--spread-parts', '1'],
+     '--spread-parts must be 0 or a whole number of 2 or more, got 1'),
 ])
 def test_user_errors_are_one_line(sim_bags, tmp_path, capsys, problem, argv, message):
     junk = tmp_path / 'junk.bag'
@@ -232,6 +234,27 @@ def test_course_bags_calibrate_quickly_and_cut_the_error(tmp_path, capsys):
     radius = [calibrate([course]).geometry.wheel_radius for course in courses]
     assert radius[0] == pytest.approx(radius[1], rel=0.003)
     assert result.geometry.wheel_radius == pytest.approx(np.mean(radius), rel=0.003)
+    # The 1-sigma between recordings covers how far the radius moves from one recording to
+    # the next: each bag alone lands within 2 of it from both, and the fit's own 1-sigma is
+    # not the figure reported as that.
+    rows = {line[:30].strip(): line[30:].split() for line in out.splitlines()
+            if line.startswith(('r  wheel_radius', 'l+w (m)'))}
+    estimate, fit_sigma, recording_sigma = (float(v) for v in rows['r  wheel_radius (m)'][1:4])
+    assert estimate == pytest.approx(result.geometry.wheel_radius, abs=1e-6)
+    assert recording_sigma > fit_sigma
+    for alone in radius:
+        assert abs(alone - estimate) < 2.0 * recording_sigma
+    assert float(rows['l+w (m)'][3]) > 0
+    assert '# 1-sigma between recordings: ' in (tmp_path / 'p.yaml').read_text()
+    # The noise model meets its targets on held-out cuts (halves, thirds): normalised RMS
+    # within 0.5 to 2, at least 80 % inside the 95 % ellipse, sigma/error at most 3.
+    checks = [line.split() for line in out.splitlines() if line.startswith('model  ')]
+    assert len(checks) == 2
+    for check in checks:
+        along, across, heading = (float(check[k]) for k in (1, 3, 5))
+        inside, ratio = float(check[6].rstrip('%')), float(check[7])
+        assert all(0.5 <= value <= 2.0 for value in (along, across, heading)), check
+        assert inside >= 80.0 and ratio <= 3.0, check
     geometry, _ = load_params_file(tmp_path / 'p.yaml')
     # N from the rad/min field: about 37.5, not 42 (the original's estimates: 38.0-38.5)
     assert 37.3 < geometry.encoder_cpr < 37.8

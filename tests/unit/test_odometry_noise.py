@@ -4,6 +4,7 @@ a Monte Carlo of the same noise, the refusals of a bad model, and live == offlin
 
 import io
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -17,8 +18,9 @@ from project1.params_file import ParamsFileError, load_noise_model, load_params_
     write_params_file
 from project1.simulator import SimulationConfig, simulate
 from project1_calibration.batch import prepare_course
-from project1_calibration.noise import AmclUpdates, amcl_updates, fit_noise, \
-    DEFAULT_NOISE
+from project1_calibration.holdout import jackknife_sigma
+from project1_calibration.noise import AmclUpdates, amcl_updates, endpoint_yaw_variance, \
+    fit_noise, DEFAULT_NOISE
 
 from test_calibration_batch import course_data
 
@@ -209,3 +211,33 @@ def test_a_params_file_with_the_model_loads_everywhere(tmp_path):
 def test_a_bad_initial_pose_covariance_is_refused(value):
     with pytest.raises(ConfigError, match=r'~initial_pose_covariance must be a list of three'):
         OdometryNodeConfig.from_params(node_params({'~initial_pose_covariance': value}))
+
+
+def test_the_ground_truths_noise_at_the_updates_ends_is_told_from_the_drift():
+    # Heading errors of consecutive updates: a random walk of the path (the odometry's) plus
+    # white noise at each update's end, shared with the next update (the ground truth's).
+    rng = np.random.default_rng(7)
+    n, step, rate, end_variance = 4000, 0.2, 1e-3, 2e-4
+    ends = rng.normal(0.0, math.sqrt(end_variance), n + 1)
+    heading = rng.normal(0.0, math.sqrt(rate * step), n) + ends[1:] - ends[:-1]
+    columns = np.zeros((n, 3, 5))
+    columns[:, 2, OdometryNoise.keys().index('heading_variance_per_metre')] = step
+    zeros = np.zeros(n)
+    updates = AmclUpdates(translation=np.full(n, step), rotation=zeros, distance=np.full(n, step),
+                          turned=zeros, columns=columns, along=zeros, across=zeros,
+                          heading=heading, truth_position=zeros, truth_across=zeros,
+                          truth_heading=zeros, stamps=np.arange(n, dtype=float),
+                          follows=np.arange(n) > 0)
+    assert endpoint_yaw_variance(updates) == pytest.approx(end_variance, rel=0.15)
+    # the single-update variance alone cannot tell them apart: ends and drift together
+    assert np.var(heading) == pytest.approx(rate * step + 2 * end_variance, rel=0.1)
+    # too few updates that follow another: no figure, and the samples' own figure is kept
+    alone = replace(updates, follows=np.zeros(n, dtype=bool))
+    assert endpoint_yaw_variance(alone) is None
+
+
+def test_jackknife_of_a_mean_is_its_standard_error():
+    values = np.array([3.0, 1.0, 4.0, 1.0, 5.0, 9.0, 2.0, 6.0])
+    leave_one_out = [(values.sum() - v) / (len(values) - 1) for v in values]
+    assert jackknife_sigma(leave_one_out) == pytest.approx(
+        np.std(values, ddof=1) / math.sqrt(len(values)), rel=1e-12)

@@ -30,8 +30,9 @@ from project1.config import DEFAULT_POSE_COVARIANCE
 from project1.odometry_noise import AMCL_DEFAULT_ALPHAS
 
 from .batch import (CALIBRATED, HOLDABLE, NOMINAL, REPORT_METHODS,
-                    CalibrationError, calibrate, comparison, course_piece, parameter_value,
+                    CalibrationError, calibrate, comparison, parameter_value,
                     prepare_course)
+from .holdout import SPREAD_PARTS, RecordingSpread, leave_one_out, recording_sigmas
 from .noise import DEFAULT_NOISE, estimate_noise
 
 # What users read for the fit's internal name of l + w (l and w are split by the nominal
@@ -108,26 +109,47 @@ def _format_value(value, digits):
     return '%.*f' % (digits, value)
 
 
-def parameter_table(result, nominal, nominal_extrinsics):
-    """Lines of the estimates table: nominal, estimate, 1-sigma, where it came from."""
+def parameter_table(result, nominal, nominal_extrinsics, spread=None):
+    """Lines of the estimates table: nominal, estimate, the fit's 1-sigma, the 1-sigma
+    between recordings (holdout.RecordingSpread), where it came from."""
     geometry = result.geometry
     estimates = dict(result.estimates)
+    between = dict(spread.sigmas) if spread is not None else {}
     share = nominal.length_share
     size = estimates['half_size_sum']
     split = 'l+w split by the nominal ratio l/(l+w) = %.4f' % share
     for key, part in (('wheel_position_x', share), ('wheel_position_y', 1.0 - share)):
         estimates[key] = type(size)(getattr(geometry, key), part * size.sigma,
                                     size.source if size.held else split, size.held)
-    lines = ['%-30s %12s %12s %10s  %s' % ('parameter', 'nominal', 'estimate', '1-sigma',
-                                           'from')]
+        if 'half_size_sum' in between:
+            between[key] = part * between['half_size_sum']
+    row = '%-30s %12s %12s %10s %12s  %s'
+    lines = [row % ('parameter', 'nominal', 'estimate', 'fit 1-sigma', 'rec. 1-sigma', 'from')]
     for key, label, unit, digits in REPORT_ROWS:
         estimate = estimates[key]
         name = '%s (%s)' % (label, unit) if unit else label
         sigma = '-' if estimate.held else _format_value(estimate.sigma, digits)
-        lines.append('%-30s %12s %12s %10s  %s' % (
+        recordings = '-' if estimate.held or key not in between else \
+            _format_value(between[key], digits)
+        lines.append(row % (
             name, _format_value(parameter_value(nominal, nominal_extrinsics, key), digits),
-            _format_value(estimate.value, digits), sigma, estimate.source))
+            _format_value(estimate.value, digits), sigma, recordings, estimate.source))
     return lines
+
+
+def recording_spread(courses, parts, result, nominal, nominal_extrinsics, hold):
+    """holdout.RecordingSpread of the calibration's estimates over ``parts`` cuts of each
+    bag (None for 0 parts); a bag that cannot be cut gives a note instead."""
+    if not parts:
+        return None
+    try:
+        held_out = leave_one_out(courses, parts, progress=ProgressLine(
+            'calibrating without one part of %d in turn' % parts), nominal=nominal,
+            nominal_extrinsics=nominal_extrinsics, hold=hold)
+    except (ValueError, CalibrationError) as error:
+        return RecordingSpread(parts, 0, {}, ['no 1-sigma between recordings: %s'
+                                              % _one_line(error)])
+    return recording_sigmas(held_out, result.estimated, parts)
 
 
 def error_table(table):
@@ -212,6 +234,11 @@ def _calibrate_parser():
     parser.add_argument('--hold', action='append', default=[], choices=HOLD_CHOICES,
                         help='keep this parameter at its nominal value (repeatable; l+w '
                              'holds wheel_position_x and wheel_position_y)')
+    parser.add_argument('--spread-parts', type=int, default=SPREAD_PARTS,
+                        metavar='K',
+                        help='for the 1-sigma between recordings, cut each bag at standstills '
+                             'into K parts and calibrate again without each in turn '
+                             '(jackknife; default %d; 0: skip)' % SPREAD_PARTS)
     _common_arguments(parser)
     return parser
 
@@ -222,16 +249,23 @@ def calibrate_main(argv=None):
     began = time.monotonic()
     try:
         _check_writable(args.output)
+        if args.spread_parts != 0 and args.spread_parts < 2:
+            raise CommandError('--spread-parts must be 0 or a whole number of 2 or more, got %d'
+                               % args.spread_parts)
         nominal, nominal_extrinsics = _load_params(args.initial)
         courses = read_bags(args.bags, args.wheel_topic, args.pose_topic)
         read_seconds = time.monotonic() - began
         hold = [name for name in HOLDABLE if HOLD_NAMES.get(name, name) in args.hold]
         result = calibrate(courses, nominal, nominal_extrinsics, hold=hold)
+        spread_began = time.monotonic()
+        spread = recording_spread(courses, args.spread_parts, result, nominal,
+                                  nominal_extrinsics, hold)
+        spread_seconds = time.monotonic() - spread_began
         table = comparison(result, nominal, nominal_extrinsics)
         noise = odometry_noise(result)
-        report = calibration_report(result, table, nominal, nominal_extrinsics) + \
+        report = calibration_report(result, table, nominal, nominal_extrinsics, spread) + \
             noise_report(noise)
-        _write_output(args.output, result, noise)
+        _write_output(args.output, result, noise, spread)
         plots = write_plots(args.plot, table, os.path.basename(args.output)) \
             + write_noise_plots(args.plot, result, noise) if args.plot else []
     except CommandError as error:
@@ -242,29 +276,37 @@ def calibrate_main(argv=None):
     print('\n'.join(report))
     print()
     print('calibrated %d bag(s) in %.2f s (reading %.2f s, trajectory fit %.2f s: %d '
-          'iterations, %d residual evaluations)' % (len(courses), total, read_seconds,
-                                             result.fit_seconds, result.fit_iterations,
-                                             result.fit_evaluations))
+          'iterations, %d residual evaluations; %d calibrations for the 1-sigma between '
+          'recordings %.2f s)' % (len(courses), total, read_seconds, result.fit_seconds,
+                                  result.fit_iterations, result.fit_evaluations,
+                                  spread.calibrations if spread else 0, spread_seconds))
     print('wrote %s' % args.output)
     for path in plots:
         print('wrote %s' % path)
 
 
-def calibration_report(result, table, nominal, nominal_extrinsics):
+def calibration_report(result, table, nominal, nominal_extrinsics, spread=None):
     lines = ['bags:'] + [_course_line(course) for course in result.courses]
     notes = ['  %s: %s' % (course.name, note) for course in result.courses
              for note in course.notes]
     if notes:
         lines += ['', 'input notes:'] + notes
-    lines += ['', 'estimates:'] + parameter_table(result, nominal, nominal_extrinsics)
+    lines += ['', 'estimates:'] + parameter_table(result, nominal, nominal_extrinsics, spread)
     held = [(key, estimate.source) for key, estimate in result.estimates.items()
             if estimate.held]
     if held:
         lines += ['', 'held at nominal (or --initial) values:']
         lines += ['  %s: %s' % (_listed(key), source) for key, source in held]
-    lines += ['', 'motion in the fit: %.2f m travelled, %.2f rad turned; 1-sigma from the '
+    lines += ['', 'motion in the fit: %.2f m travelled, %.2f rad turned; fit 1-sigma: from the '
               "fit's Jacobian, scaled for residuals correlated over %.0f ground-truth samples"
               % (result.distance, result.rotation, result.correlation_time)]
+    if spread is not None and spread.calibrations:
+        lines.append('rec. 1-sigma (between recordings): the jackknife over %d calibrations, '
+                     'each without one part of a bag cut at standstills into %d: how far an '
+                     'estimate moves when part of the data is another recording'
+                     % (spread.calibrations, spread.parts))
+    if spread is not None:
+        lines += ['  ' + note for note in spread.notes]
     if result.warnings:
         lines += ['', 'warnings:'] + ['  ' + warning for warning in result.warnings]
     if table:
@@ -287,8 +329,7 @@ def odometry_noise(result):
     """The NoiseEstimate of the calibrated odometry, or None without ground truth."""
     if not any(course.ground_truth is not None for course in result.courses):
         return None
-    return estimate_noise(result.courses, result.geometry, result.extrinsics, course_piece,
-                          ALTERNATIVES)
+    return estimate_noise(result.courses, result.geometry, result.extrinsics, ALTERNATIVES)
 
 
 def noise_report(estimate):
@@ -342,12 +383,14 @@ def write_noise_plots(directory, result, estimate, every=10.0):
         if course.ground_truth is None:
             continue
         model = estimate.fit.noise
-        updates = amcl_updates(course, result.geometry, result.extrinsics)
+        truth = estimate.truth[course.name]
+        updates = amcl_updates(course, result.geometry, result.extrinsics, truth)
         sigmas = model_sigmas(model, updates)
         normalised = [error / (sigma ** 2 + truth) ** 0.5 for error, sigma, truth in zip(
             (updates.along, updates.across, updates.heading), sigmas,
             (updates.truth_position, updates.truth_across, updates.truth_heading))]
-        check = ellipse_consistency(course, result.geometry, result.extrinsics, model)
+        check = ellipse_consistency(course, result.geometry, result.extrinsics, model,
+                                    truth=truth)
         evaluation = evaluate(odometry_trajectory(course.stamps, course.ticks, result.geometry,
                                                   METHOD), course.ground_truth,
                               result.extrinsics)
@@ -367,16 +410,19 @@ def write_noise_plots(directory, result, estimate, every=10.0):
     return written
 
 
-def _write_output(path, result, noise=None):
+def _write_output(path, result, noise=None, spread=None):
     estimated = ', '.join(_listed(name) for name in result.estimated)
+    sigmas = '' if spread is None or not spread.sigmas else \
+        '\n1-sigma between recordings: %s' % ', '.join(
+            '%s %.3g' % (_listed(name), sigma) for name, sigma in spread.sigmas.items())
     held = ', '.join(_listed(name) for name, e in result.estimates.items() if e.held)
     model = DEFAULT_NOISE if noise is None else noise.fit.noise
     try:
         write_params_file(path, result.geometry, result.extrinsics, comment=(
             'robot parameters calibrated by: rosrun project1_calibration calibrate %s\n'
-            'estimated: %s\nheld: %s\nodometry_noise: %s; amcl: its omni-corrected alphas at '
-            'update_min_d 0.2 m, update_min_a pi/6' % (
-                ' '.join(c.name for c in result.courses), estimated, held,
+            'estimated: %s%s\nheld: %s\nodometry_noise: %s; amcl: its omni-corrected alphas '
+            'at update_min_d 0.2 m, update_min_a pi/6' % (
+                ' '.join(c.name for c in result.courses), estimated, sigmas, held,
                 'the default model (no ground truth)' if noise is None else
                 'estimated from the ground truth' + (
                     '' if not noise.fit.held else ' (held at the default: %s)'

@@ -8,10 +8,14 @@ across it, and in heading. Updates begin and end on usable ground-truth samples 
 are left out: while OptiTrack repeats a lost marker's pose, the truth would seem to stand
 still and the odometry to run ahead).
 
-The ground truth has noise of its own (OptiTrack's yaw scatters by ~0.01 rad a sample, as
-much as the odometry's heading drifts in 0.2 m): it is measured from the second differences
-of consecutive samples and its share is part of every variance fitted and checked, so that
-the model keeps the odometry's part only.
+The ground truth has noise of its own (OptiTrack's yaw scatters by 0.01-0.02 rad a sample, as
+much as the odometry's heading drifts in 0.2 m), and its share is part of every variance
+fitted and checked, so that the model keeps the odometry's part only. The yaw's is measured
+twice, and the larger figure kept: from the second differences of consecutive samples, and
+at the updates' own scale (endpoint_yaw_variance), where noise at an update's end is shared
+with the next update and an error that accumulates is not. OptiTrack's noise is correlated
+from one 100 Hz sample to the next, so the first figure misses part of it (bag2: 0.010 rad
+from consecutive samples, 0.015 rad from the updates, 0.016 rad while the robot stands).
 
 ``fit_noise`` is a maximum-likelihood fit (Fisher scoring) of
 project1.odometry_noise.OdometryNoise to the updates; ``normalised_rms`` and
@@ -19,7 +23,7 @@ project1.odometry_noise.OdometryNoise to the updates; ``normalised_rms`` and
 """
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields, replace
 
 import numpy as np
 from scipy.optimize import nnls
@@ -29,10 +33,13 @@ from project1.integration import IntegrationMethod, wrap_angle
 from project1.odometry_noise import (AMCL_UPDATE_MIN_A, AMCL_UPDATE_MIN_D, OdometryNoise,
                                      PoseCovariance, amcl_update_sigmas)
 
+from .holdout import course_parts
+
 METHOD = IntegrationMethod.RK
 MAX_UPDATE_GAP = 0.25        # s: an update's end sample at most this long after the trigger
 NOISE_SAMPLE_SPACING = 0.05  # s: consecutive ground-truth samples closer than this show its noise
 MIN_NOISE_SAMPLES = 20
+MIN_FOLLOWING_UPDATES = 20   # updates that follow another, to measure the ends' noise
 MIN_UPDATES = 10             # updates a term needs (of those that move, or that turn)
 MOVING_UPDATE = 0.5 * AMCL_UPDATE_MIN_D   # m: an update that says something per metre
 TURNING_UPDATE = 0.5 * AMCL_UPDATE_MIN_A  # rad: an update that says something per radian
@@ -40,10 +47,10 @@ CHI2_95_2D = 5.991464547107979            # 95 % quantile of chi-square with 2 d
 
 # Kept for a term the data cannot show (too few updates that move or turn; no ground truth):
 # bag1 + bag2's estimate, rounded (README, Odometry noise).
-DEFAULT_NOISE = OdometryNoise(along_variance_per_metre=5e-5, across_variance_per_metre=8e-5,
-                              heading_variance_per_metre=1e-4,
-                              heading_variance_per_radian=2e-4,
-                              position_variance_per_radian=5e-6)
+DEFAULT_NOISE = OdometryNoise(along_variance_per_metre=2e-4, across_variance_per_metre=3e-5,
+                              heading_variance_per_metre=2e-4,
+                              heading_variance_per_radian=4e-4,
+                              position_variance_per_radian=1e-7)
 DISTANCE_TERMS = ('along_variance_per_metre', 'across_variance_per_metre',
                   'heading_variance_per_metre')
 TURN_TERMS = ('heading_variance_per_radian', 'position_variance_per_radian')
@@ -55,7 +62,7 @@ class GroundTruthNoise:
     yaw_variance: float         # rad^2 per sample
 
 
-def ground_truth_noise(samples):
+def sample_noise(samples):
     """GroundTruthNoise from the second differences of consecutive samples (the motion's
     share is ~1e-4 of it at 100 Hz), or zeros when too few samples are close together."""
     stamps = samples.stamps
@@ -70,6 +77,38 @@ def ground_truth_noise(samples):
 
     return GroundTruthNoise(0.5 * (variance(samples.x) + variance(samples.y)),
                             variance(samples.yaw))
+
+
+def endpoint_yaw_variance(updates):
+    """The ground truth's yaw variance at the updates' ends, or None with fewer than
+    MIN_FOLLOWING_UPDATES updates that follow another. Single updates and pairs of
+    consecutive ones each have the heading-error variance their path gives the model's
+    terms plus twice the noise at their two ends, whatever their length: the terms and that
+    noise are fitted together (_fisher_scoring), and the noise kept. (Longer runs would
+    weigh in the slow heading drifts the model does not describe: on the simulator, runs of
+    up to 4 or 8 updates read the slip's heading term 25-29 % low, single updates and pairs
+    within 8 %.)"""
+    follows = np.flatnonzero(updates.follows)
+    if len(follows) < MIN_FOLLOWING_UPDATES:
+        return None
+    heading, columns = updates.heading, updates.columns[:, 2, :]
+    ends = np.full((len(heading), 1), 2.0)
+    design = np.vstack([np.hstack([columns, ends]),
+                        np.hstack([columns[follows] + columns[follows - 1], ends[follows]])])
+    squared = np.concatenate([heading, heading[follows] + heading[follows - 1]]) ** 2
+    solution = _fisher_scoring(design, squared, np.zeros(len(squared)),
+                               np.zeros(design.shape[1]))
+    return solution[-1]
+
+
+def ground_truth_noise(samples, updates=None):
+    """sample_noise(samples), its yaw variance raised to endpoint_yaw_variance(updates)
+    where that is larger."""
+    noise = sample_noise(samples)
+    yaw = endpoint_yaw_variance(updates) if updates is not None else None
+    if yaw is None or yaw <= noise.yaw_variance:
+        return noise
+    return GroundTruthNoise(noise.position_variance, yaw)
 
 
 @dataclass
@@ -88,7 +127,8 @@ class AmclUpdates:
     truth_position: np.ndarray  # m^2: the ground truth's share of the along variance
     truth_across: np.ndarray    # m^2: ... of the across variance (its yaw turns the motion)
     truth_heading: np.ndarray   # rad^2: ... of the heading variance
-    stamps: np.ndarray = field(default=None)  # wheel-clock time of each update's end
+    stamps: np.ndarray          # wheel-clock time of each update's end
+    follows: np.ndarray         # bool: the update begins on the sample the previous one ended
 
     def __len__(self):
         return len(self.translation)
@@ -96,25 +136,35 @@ class AmclUpdates:
     @classmethod
     def concatenate(cls, parts):
         parts = list(parts)
-        names = ('translation', 'rotation', 'distance', 'turned', 'columns', 'along', 'across',
-                 'heading', 'truth_position', 'truth_across', 'truth_heading', 'stamps')
+        names = [f.name for f in fields(cls)]
         if not parts:
-            return cls(*(np.zeros((0, 3, 5)) if name == 'columns' else np.zeros(0)
+            return cls(*(np.zeros((0, 3, 5)) if name == 'columns' else
+                         np.zeros(0, dtype=bool) if name == 'follows' else np.zeros(0)
                          for name in names))
         return cls(*(np.concatenate([getattr(p, name) for p in parts]) for name in names))
 
+    def with_truth(self, noise):
+        """These updates with the ground truth's share of their variances from a
+        GroundTruthNoise: its noise at both ends of each update."""
+        n = len(self)
+        return replace(self, truth_position=np.full(n, 2.0 * noise.position_variance),
+                       truth_across=2.0 * noise.position_variance
+                       + self.translation ** 2 * noise.yaw_variance,
+                       truth_heading=np.full(n, 2.0 * noise.yaw_variance))
 
-def amcl_updates(course, geometry, extrinsics, update_min_d=AMCL_UPDATE_MIN_D,
+
+def amcl_updates(course, geometry, extrinsics, truth=None, update_min_d=AMCL_UPDATE_MIN_D,
                  update_min_a=AMCL_UPDATE_MIN_A):
-    """AmclUpdates of a Course with ground truth (project1_calibration.batch)."""
+    """AmclUpdates of a Course with ground truth (project1_calibration.batch), the ground
+    truth's share from ``truth`` (a GroundTruthNoise; default: ground_truth_noise of the
+    course and these updates)."""
     trajectory = odometry_trajectory(course.stamps, course.ticks, geometry, METHOD)
-    truth = course.ground_truth
-    times = truth.stamps - extrinsics.time_offset
+    samples = course.ground_truth
+    times = samples.stamps - extrinsics.time_offset
     inside = (times >= trajectory.stamps[0]) & (times <= trajectory.stamps[-1])
     times = times[inside]
-    bx, by, btheta = extrinsics.base_from_marker((truth.x[inside], truth.y[inside],
-                                                  truth.yaw[inside]))
-    noise = ground_truth_noise(truth)
+    bx, by, btheta = extrinsics.base_from_marker((samples.x[inside], samples.y[inside],
+                                                  samples.yaw[inside]))
     # The update triggers on the odometry, message by message, as amcl's does.
     ox, oy, otheta = trajectory.x, trajectory.y, trajectory.theta
     # What the model grows with: the path and the rotation as they come (a robot that goes
@@ -160,13 +210,14 @@ def amcl_updates(course, geometry, extrinsics, update_min_d=AMCL_UPDATE_MIN_D,
         np.interp(begin_times, trajectory.stamps, turning)
     columns = np.stack([_unit_columns(trajectory, begin, end, rows[k, 7])
                         for k, (begin, end) in enumerate(zip(begin_times, end_times))])
-    return AmclUpdates(
+    zeros = np.zeros(len(rows))
+    updates = AmclUpdates(
         translation=translation, rotation=rows[:, 1], columns=columns,
         distance=np.maximum(distance, translation),
         turned=np.maximum(turned, np.abs(rows[:, 1])), along=rows[:, 2], across=rows[:, 3],
-        heading=rows[:, 4], truth_position=np.full(len(rows), 2.0 * noise.position_variance),
-        truth_across=2.0 * noise.position_variance + translation ** 2 * noise.yaw_variance,
-        truth_heading=np.full(len(rows), 2.0 * noise.yaw_variance), stamps=rows[:, 5])
+        heading=rows[:, 4], truth_position=zeros, truth_across=zeros, truth_heading=zeros,
+        stamps=end_times, follows=np.concatenate(([False], begin_times[1:] == end_times[:-1])))
+    return updates.with_truth(truth or ground_truth_noise(samples, updates))
 
 
 def _update_row(trajectory, times, bx, by, btheta, i, j):
@@ -279,9 +330,14 @@ def _scoring_fit(updates, free, default, iterations=50):
     fixed = [k for k in range(len(keys)) if k not in index]
     values = np.array([default.as_dict()[key] for key in keys])
     known = known + columns[:, fixed] @ values[fixed]
-    design = columns[:, index]
+    return _fisher_scoring(columns[:, index], squared, known, values[index])
+
+
+def _fisher_scoring(design, squared, known, start, iterations=50):
+    """[terms >= 0] that make ``design @ terms + known`` the variances of zero-mean normal
+    errors whose squares are ``squared``, by maximum likelihood, from ``start``."""
     scale = np.maximum(np.abs(design).max(axis=0), 1e-12)
-    terms = values[index]
+    terms = start
     for _ in range(iterations):
         variance = np.maximum(design @ terms + known, 1e-18)
         weight = 1.0 / variance
@@ -355,7 +411,9 @@ def ellipse_consistency(course, geometry, extrinsics, noise=None, diagonal=None,
     added to every ellipse."""
     trajectory = odometry_trajectory(course.stamps, course.ticks, geometry, METHOD)
     evaluation = evaluate(trajectory, course.ground_truth, extrinsics)
-    truth = truth or ground_truth_noise(course.ground_truth)
+    if truth is None:
+        truth = ground_truth_noise(course.ground_truth,
+                                   amcl_updates(course, geometry, extrinsics))
     index = np.clip(np.searchsorted(trajectory.stamps, evaluation.times, side='right') - 1,
                     0, len(trajectory.stamps) - 1)
     if noise is not None:
@@ -392,26 +450,6 @@ def ellipse_consistency(course, geometry, extrinsics, noise=None, diagonal=None,
 HOLDOUT_PARTS = (2, 3)   # each bag cut at standstills into halves, then thirds
 
 
-def rest_cuts(course, parts):
-    """Wheel stamps, near each k/parts of the course, at which no wheel turns (ValueError
-    when it never stands still)."""
-    still = np.flatnonzero(np.all(np.diff(course.ticks, axis=0) == 0.0, axis=1))
-    if len(still) == 0:
-        raise ValueError('%s: the robot never stands still, so it cannot be cut' % course.name)
-    cuts = [course.stamps[0]]
-    for k in range(1, parts):
-        target = course.stamps[0] + k * course.duration / parts
-        cuts.append(course.stamps[still[np.argmin(np.abs(course.stamps[still] - target))]])
-    return cuts + [course.stamps[-1]]
-
-
-def course_parts(course, parts, course_piece):
-    """The Course cut at standstills into ``parts`` pieces (batch.course_piece)."""
-    cuts = rest_cuts(course, parts)
-    return [course_piece(course, a, b, name='%s part %d/%d' % (course.name, k + 1, parts))
-            for k, (a, b) in enumerate(zip(cuts[:-1], cuts[1:]))]
-
-
 @dataclass
 class Consistency:
     """The checks of one set of noise figures on held-out data."""
@@ -427,6 +465,7 @@ class NoiseEstimate:
     fit: NoiseFit
     per_bag: dict                                   # bag -> NoiseFit of that bag alone
     spread: dict                                    # term -> 1-sigma between the bags
+    truth: dict                                     # bag -> its GroundTruthNoise
     holdout: dict = field(default_factory=dict)     # parts -> [Consistency] (model first)
     holdout_updates: dict = field(default_factory=dict)  # parts -> updates checked
     notes: list = field(default_factory=list)
@@ -441,7 +480,7 @@ def _pooled(checks):
     return inside, sigma / error if error > 0 else float('inf')
 
 
-def estimate_noise(courses, geometry, extrinsics, course_piece, alternatives=()):
+def estimate_noise(courses, geometry, extrinsics, alternatives=()):
     """NoiseEstimate of the courses with ground truth, with the calibrated geometry and
     extrinsics: the model from all of them, each bag's own (and the 1-sigma spread between
     them), and the held-out checks: each bag cut at standstills into halves, then thirds,
@@ -450,22 +489,23 @@ def estimate_noise(courses, geometry, extrinsics, course_piece, alternatives=())
     fixed diagonal)."""
     with_truth = [c for c in courses if c.ground_truth is not None]
     updates = {c.name: amcl_updates(c, geometry, extrinsics) for c in with_truth}
-    truth = {c.name: ground_truth_noise(c.ground_truth) for c in with_truth}
+    truth = {c.name: ground_truth_noise(c.ground_truth, updates[c.name]) for c in with_truth}
     fit = fit_noise(AmclUpdates.concatenate(updates.values()))
     per_bag = {name: fit_noise(u) for name, u in updates.items()}
     spread = {}
     for term in OdometryNoise.keys():
         values = [getattr(f.noise, term) for f in per_bag.values() if term not in f.held]
         spread[term] = float(np.std(values, ddof=1)) if len(values) > 1 else None
-    estimate = NoiseEstimate(fit, per_bag, spread)
+    estimate = NoiseEstimate(fit, per_bag, spread, truth)
     for parts in HOLDOUT_PARTS:
         try:
-            pieces = [course_parts(c, parts, course_piece) for c in with_truth]
+            pieces = [course_parts(c, parts) for c in with_truth]
         except ValueError as error:
             estimate.notes.append('no held-out check in %d parts: %s' % (parts, error))
             continue
         flat = [(k, piece) for k, bag in enumerate(pieces) for piece in bag]
-        piece_updates = [amcl_updates(piece, geometry, extrinsics) for _, piece in flat]
+        piece_updates = [amcl_updates(piece, geometry, extrinsics, truth[with_truth[k].name])
+                         for k, piece in flat]
         checks = {'model': ([], []), **{label: ([], []) for label, _, _ in alternatives}}
         for index, (k, piece) in enumerate(flat):
             rest = AmclUpdates.concatenate(u for j, u in enumerate(piece_updates) if j != index)

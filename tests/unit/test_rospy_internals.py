@@ -2,8 +2,8 @@
 behaves as the node relies on (this fails when an update of rospy changes it)."""
 
 import io
+import socket
 import struct
-import threading
 import time
 import types
 
@@ -73,24 +73,31 @@ def test_bytes_that_are_no_joint_state_are_a_problem_not_an_exception():
 
 
 class FakeTransport:
-    """What rospy's QueuedConnection uses of a TCPROSTransport."""
+    """What SharedWriterConnection uses of a TCPROSTransport, over a real socket."""
 
-    def __init__(self):
+    def __init__(self, sock):
+        self.socket = sock
         self.done = False
-        self.writes = []
-        self.fail = None
+        self.cleanup_cb = None
+        self.endpoint_id = 'http://subscriber:12345/'
 
     def set_cleanup_callback(self, callback):
-        self.cleanup = callback
+        self.cleanup_cb = callback
 
-    def write_data(self, data):
-        if self.fail:
-            raise self.fail
-        self.writes.append(data)
+    def fileno(self):
+        return self.socket.fileno() if self.socket else None
+
+    def close(self):  # as rospy's: the socket goes, then the cleanup callback runs
+        if not self.done:
+            self.done = True
+            self.socket.close()
+            self.socket = None
+            if self.cleanup_cb:
+                self.cleanup_cb(self)
 
 
 class FakePublisherImpl:
-    """What batch_writes uses of a rospy _PublisherImpl."""
+    """What share_writer uses of a rospy _PublisherImpl."""
 
     def __init__(self, queue_size):
         self.queue_size = queue_size
@@ -101,68 +108,30 @@ class FakePublisherImpl:
         return True
 
 
-def batched_connection(transport, queue_size=0):
-    publisher = types.SimpleNamespace(impl=FakePublisherImpl(queue_size))
-    rospy_internals.batch_writes(publisher)
+@pytest.mark.skipif(not hasattr(socket, 'MSG_DONTWAIT'), reason='no non-blocking sends')
+def test_a_shared_writer_connection_sends_reports_and_lets_its_publisher_drop_it():
+    near, far = socket.socketpair()
+    transport = FakeTransport(near)
+    publisher = types.SimpleNamespace(impl=FakePublisherImpl(100))
+    rospy_internals.share_writer(publisher)
     assert publisher.impl.queue_size is None  # rospy adds the connections unwrapped
     assert publisher.impl.add_connection(transport)
-    return publisher.impl.added[0]
-
-
-def stop(connection, transport):
-    transport.done = True
-    with connection._lock:
-        connection._cond_data_available.notify()
-    connection._thread.join(timeout=5)
-    assert not connection._thread.is_alive()
-
-
-def wait_written(transport, size):
+    connection = publisher.impl.added[0]
+    # rospy's topic keeps the cleanup callback the connection set, and reads the transport
+    assert connection.cleanup_cb is transport.cleanup_cb is not None
+    assert connection.endpoint_id == transport.endpoint_id
+    assert connection.fileno() == near.fileno()
+    for k in range(100):
+        assert connection.write_data(b'%04d' % k)
+    far.settimeout(5)
+    data = b''
+    while len(data) < 400:
+        data += far.recv(400)
+    assert data == b''.join(b'%04d' % k for k in range(100))
     deadline = time.monotonic() + 5
-    while sum(len(w) for w in transport.writes) < size and time.monotonic() < deadline:
+    while connection.stat_num_msg < 100 and time.monotonic() < deadline:
         time.sleep(0.001)
-
-
-def test_batched_writes_keep_every_message_in_order():
-    transport = FakeTransport()
-    connection = batched_connection(transport)
-    messages = [b'%04d' % k for k in range(2000)]
-    for data in messages:
-        assert connection.write_data(data)
-    wait_written(transport, 8000)
-    assert b''.join(transport.writes) == b''.join(messages)
-    assert len(transport.writes) < len(messages)  # batched: fewer writes than messages
-    connection.write_data(b'late')  # a writer that waits is woken for a single message
-    wait_written(transport, 8004)
-    assert transport.writes[-1] == b'late'
-    time.sleep(0.01)
-    stop(connection, transport)
-
-
-def test_a_full_batched_queue_drops_the_oldest_and_errors_reach_the_publisher():
-    transport = FakeTransport()
-    gate = threading.Event()
-    write = transport.write_data
-
-    def blocked_write(data):
-        gate.wait(5)
-        write(data)
-
-    transport.write_data = blocked_write
-    connection = batched_connection(transport, queue_size=2)
-    connection.write_data(b'x')
-    deadline = time.monotonic() + 5
-    while connection._queue and time.monotonic() < deadline:  # the writer has taken it
-        time.sleep(0.001)
-    for data in (b'a', b'b', b'c'):  # meanwhile the queue keeps its last two
-        connection.write_data(data)
-    with connection._lock:
-        assert connection._queue == [b'b', b'c']
-    transport.fail = OSError('broken pipe')
-    gate.set()
-    deadline = time.monotonic() + 5
-    while connection._error is None and time.monotonic() < deadline:
-        time.sleep(0.001)
-    with pytest.raises(OSError, match='broken pipe'):
-        connection.write_data(b'd')
-    stop(connection, transport)
+    assert (connection.stat_num_msg, connection.stat_bytes) == (100, 400)  # bus statistics
+    transport.close()  # the subscriber went: the next publish raises, so rospy drops it
+    with pytest.raises(OSError):
+        connection.write_data(b'gone')

@@ -69,7 +69,7 @@ class OdometryNode:
             if config.publish_tf else None
         for publisher in (self._odom_pub, self._twist_pub, self._rpm_pub, self._tf_pub):
             if publisher is not None:
-                rospy_internals.batch_writes(publisher)
+                rospy_internals.share_writer(publisher)
         self._reconfigure = ReconfigureServer(dynamic_recConfig, self._on_reconfigure)
         self._service = rospy.Service('set_pose', SetPose, self._on_set_pose)
         if config.align_to_ground_truth:

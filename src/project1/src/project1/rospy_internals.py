@@ -18,13 +18,15 @@ rospy offers no public way to do these things, which the odometry node needs:
    whose refusal rospy handles by closing the connection before it is opened.
    ``sender`` (the callerid of the connection header rospy attaches to each message) drops
    anything of its own that would still come.
-3. Write each publisher connection's messages in batches. rospy gives each subscriber
-   connection of a publisher with a queue its own writer thread (``QueuedConnection``), and
-   every publish notifies that thread and yields the interpreter to it (``time.sleep(0)``):
-   per wheel message the node pays four forced thread switches and four socket writes per
-   subscriber. ``batch_writes`` gives its publishers connections that wake the writer only
-   when it waits for data, and write what has queued up in one ``sendall``; the order per
-   connection, the queue bound and the error handling are rospy's own.
+3. Send every publisher connection's messages from one writer thread. rospy gives each
+   subscriber connection of a publisher a queue with its own writer thread
+   (``QueuedConnection``), and every publish notifies that thread and yields the
+   interpreter to it (``time.sleep(0)``): per wheel message the node pays four forced
+   thread switches and four socket writes per subscriber. ``share_writer`` gives its
+   publishers connections that project1.socket_writer sends: one thread for all, woken
+   once for the four messages, which never blocks on a subscriber that does not read. The
+   order per connection, the queue bound and the errors raised to the publisher are as
+   rospy's; the connection relies on ``TCPROSTransport.socket`` and its cleanup callback.
 4. Register a node's topics and services again with a master that restarted under it:
    rospy registers once, at creation; its registration manager (``rospy.impl.registration``)
    is what would do it again.
@@ -34,9 +36,12 @@ and the node refuses to start without it rather than misbehave.
 """
 
 import struct
+import threading
 
 import genpy
 from sensor_msgs.msg import JointState
+
+from project1 import socket_writer
 
 
 def lazy(message_class):
@@ -86,59 +91,63 @@ def refuse_own_publisher(subscriber):
     impl.add_connection = add_connection_unless_own
 
 
-def _batched_connection_class():
-    from rospy.impl.tcpros_pubsub import QueuedConnection
+class SharedWriterConnection:
+    """A publisher connection whose messages the process's one SocketWriter sends; else it
+    is its TCPROSTransport, as rospy's QueuedConnection is."""
 
-    class BatchedConnection(QueuedConnection):
-        """rospy's QueuedConnection, without a thread switch per message."""
+    def __init__(self, transport, queue_size):
+        self._transport = transport
+        self._channel = _shared_writer().channel(lambda: transport.socket, queue_size)
+        # rospy's topic then keeps it (it does not replace a callback that is set)
+        transport.set_cleanup_callback(lambda closed: self._channel.close())
 
-        def write_data(self, data):
-            with self._lock:
-                if self._error:  # from the writer thread: raised to the publisher, as rospy
-                    error, self._error = self._error, None
-                    raise error
-                queue = self._queue
-                if self._queue_size > 0 and len(queue) == self._queue_size:
-                    del queue[0]
-                queue.append(data)
-                if len(queue) == 1:  # the writer waits only on an empty queue
-                    self._cond_data_available.notify()
-            return True
+    def __getattr__(self, name):
+        if name.startswith('__'):
+            raise AttributeError(name)
+        return getattr(self._transport, name)
 
-        def _run(self):
-            connection = self._connection
-            while not connection.done:
-                with self._lock:
-                    while not self._queue and not connection.done:
-                        self._cond_data_available.wait()
-                    queue, self._queue = self._queue, []
-                if queue:
-                    try:
-                        # TCPROS is a stream of length-prefixed messages: one write for all
-                        connection.write_data(queue[0] if len(queue) == 1 else b''.join(queue))
-                    except Exception as error:
-                        with self._lock:
-                            self._error = error
+    def write_data(self, data):
+        self._channel.write(data)  # a failed send's error, as rospy's queue raises it
+        return True
 
-    return BatchedConnection
+    def close(self):
+        self._channel.close()
+        self._transport.close()
+
+    @property
+    def stat_bytes(self):   # what rospy's bus statistics report (rosnode info)
+        return self._channel.sent_bytes
+
+    @property
+    def stat_num_msg(self):
+        return self._channel.sent_messages
 
 
-_BATCHED_CONNECTION = None
+_SHARED_WRITER = None
+_SHARED_WRITER_LOCK = threading.Lock()
 
 
-def batch_writes(publisher):
-    """Gives ``publisher`` (a rospy.Publisher with a queue_size) batched connections."""
-    global _BATCHED_CONNECTION
-    if _BATCHED_CONNECTION is None:
-        _BATCHED_CONNECTION = _batched_connection_class()
+def _shared_writer():
+    global _SHARED_WRITER
+    with _SHARED_WRITER_LOCK:
+        if _SHARED_WRITER is None:
+            _SHARED_WRITER = socket_writer.SocketWriter('publisher writes')
+        return _SHARED_WRITER
+
+
+def share_writer(publisher):
+    """Gives ``publisher`` (a rospy.Publisher with a queue_size) connections that the one
+    shared writer sends (where the system has non-blocking sends; else rospy's own)."""
+    if not socket_writer.AVAILABLE:
+        return
     impl = publisher.impl
     queue_size, impl.queue_size = impl.queue_size, None  # rospy then adds them unwrapped
     add_connection = impl.add_connection
 
-    def add_batched_connection(connection):
-        return add_connection(_BATCHED_CONNECTION(connection, queue_size))
+    def add_shared_connection(transport):
+        return add_connection(SharedWriterConnection(transport, queue_size))
 
-    impl.add_connection = add_batched_connection
+    impl.add_connection = add_shared_connection
 
 
 def _registration_manager():
@@ -184,7 +193,8 @@ def missing():
         (getattr(topics, '_TopicManager', None), ('get_publications', 'get_subscriptions')),
         (getattr(topics, '_SubscriberImpl', None), ('add_connection',)),
         (getattr(tcpros_pubsub, 'TCPROSHandler', None), ('create_transport',)),
-        (getattr(tcpros_pubsub, 'QueuedConnection', None), ('write_data', '_run')),
+        (getattr(tcpros_base, 'TCPROSTransport', None), ('close', 'set_cleanup_callback',
+                                                          'fileno')),
         (getattr(topics, '_PublisherImpl', None), ('add_connection', 'set_queue_size')),
         (rospy_msg, ('deserialize_messages',)),
         (getattr(tcpros_base, 'TCPROSTransport', None), ('receive_once',)),

@@ -1,0 +1,135 @@
+"""project1.socket_writer: one thread sends many sockets' queues, in order, in few sends,
+and a socket that takes nothing stalls only itself."""
+
+import socket
+import struct
+import threading
+import time
+
+import pytest
+
+from project1.socket_writer import SocketWriter
+
+pytestmark = pytest.mark.skipif(not hasattr(socket, 'MSG_DONTWAIT'),
+                                reason='no non-blocking sends on this system')
+
+
+class CountingSocket:
+    """A socket whose sends are counted."""
+
+    def __init__(self, sock):
+        self.sock = sock
+        self.sends = 0
+
+    def send(self, data, flags=0):
+        self.sends += 1
+        return self.sock.send(data, flags)
+
+
+def receive(sock, size, timeout=5.0):
+    sock.settimeout(timeout)
+    data = b''
+    while len(data) < size:
+        chunk = sock.recv(size - len(data))
+        if not chunk:
+            break
+        data += chunk
+    return data
+
+
+def message(seq, size):
+    return struct.pack('<I', seq) + b'x' * (size - 4)
+
+
+def test_every_message_arrives_in_order_in_fewer_sends():
+    writer = SocketWriter()
+    near, far = socket.socketpair()
+    counted = CountingSocket(near)
+    channel = writer.channel(lambda: counted)
+    messages = [message(k, 16) for k in range(3000)]
+    for data in messages:
+        channel.write(data)
+    assert receive(far, 16 * 3000) == b''.join(messages)
+    assert counted.sends < len(messages)
+    deadline = time.monotonic() + 5
+    while channel.sent_messages < len(messages) and time.monotonic() < deadline:
+        time.sleep(0.001)
+    assert (channel.sent_messages, channel.sent_bytes) == (3000, 16 * 3000)
+    channel.write(b'late')  # the writer, waiting again, is woken for a single message
+    assert receive(far, 4) == b'late'
+
+
+def test_a_socket_that_takes_nothing_stalls_only_itself_and_keeps_its_newest_messages():
+    writer = SocketWriter()
+    stalled_near, stalled_far = socket.socketpair()
+    live_near, live_far = socket.socketpair()
+    stalled = writer.channel(lambda: stalled_near, queue_size=10)
+    live = writer.channel(lambda: live_near)
+    size, count = 65536, 200   # 13 MB: far more than a socket's buffers hold
+    for k in range(count):
+        stalled.write(message(k, size))
+        live.write(message(k, 8))
+    # the other socket gets all of its messages while the stalled one reads nothing
+    received = receive(live_far, 8 * count)
+    assert [struct.unpack_from('<I', received, 8 * k)[0] for k in range(count)] == \
+        list(range(count))
+    # the stalled one: whole messages in order; of those still queued, the newest 10
+    stalled_far.setblocking(True)
+    data = b''
+    stalled_far.settimeout(0.5)
+    while True:
+        try:
+            chunk = stalled_far.recv(1 << 20)
+        except socket.timeout:
+            break
+        if not chunk:
+            break
+        data += chunk
+    assert len(data) % size == 0
+    seqs = [struct.unpack_from('<I', data, k)[0] for k in range(0, len(data), size)]
+    assert seqs == sorted(seqs) and seqs[-10:] == list(range(count - 10, count))
+    assert len(seqs) < count  # the oldest of the queue were dropped
+
+
+def test_a_failed_send_is_raised_by_the_next_write_and_later_ones_do_nothing():
+    writer = SocketWriter()
+    near, far = socket.socketpair()
+    channel = writer.channel(lambda: near)
+    far.close()
+    channel.write(b'lost')
+    deadline = time.monotonic() + 5
+    while channel.error is None and time.monotonic() < deadline:
+        time.sleep(0.001)
+    with pytest.raises(OSError):
+        channel.write(b'next')
+    channel.write(b'after')  # the publisher has let it go: nothing raised, nothing sent
+
+
+def test_a_closed_channel_raises_once_so_that_its_publisher_lets_it_go():
+    writer = SocketWriter()
+    near, far = socket.socketpair()
+    channel = writer.channel(lambda: near)
+    channel.close()
+    with pytest.raises(BrokenPipeError):
+        channel.write(b'x')
+    channel.write(b'y')
+
+
+def test_writes_from_many_threads_keep_each_threads_order():
+    writer = SocketWriter()
+    near, far = socket.socketpair()
+    channel = writer.channel(lambda: near)
+
+    def publish(thread):
+        for k in range(500):
+            channel.write(struct.pack('<II', thread, k))
+
+    threads = [threading.Thread(target=publish, args=(t,)) for t in range(4)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    data = receive(far, 8 * 2000)
+    pairs = [struct.unpack_from('<II', data, k) for k in range(0, len(data), 8)]
+    for thread in range(4):
+        assert [k for t, k in pairs if t == thread] == list(range(500))

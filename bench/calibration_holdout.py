@@ -21,7 +21,7 @@ from project1.integration import IntegrationMethod
 from project1.progress import ProgressLine
 from project1_calibration.batch import course_evaluations
 from project1_calibration.cli import read_bags
-from project1_calibration.holdout import leave_one_out, recording_sigmas
+from project1_calibration.holdout import recording_spread
 
 REPO_ROOT = pathlib.Path(__file__).resolve().parent.parent
 DEFAULT_BAGS = [REPO_ROOT.parent / 'shared' / 'bags' / name for name in ('bag1.bag', 'bag2.bag')]
@@ -31,8 +31,10 @@ def report_lines(courses, parts_list=(2, 3)):
     lines = []
     for parts in parts_list:
         lines.append('held-out parts: each bag cut into %d at standstills' % parts)
-        held_out = leave_one_out(courses, parts, progress=ProgressLine(
-            'calibration_holdout: calibrations without one part of %d' % parts))
+        spread = recording_spread(courses, parts, ('wheel_radius', 'half_size_sum'),
+                                  progress=ProgressLine('calibration_holdout: calibrating '
+                                                        'without one part of %d' % parts))
+        held_out = spread.held_out
         rmse = []
         for h in held_out:
             evaluation = course_evaluations(h.piece, h.result.geometry, h.result.extrinsics,
@@ -44,11 +46,13 @@ def report_lines(courses, parts_list=(2, 3)):
         rmse = np.array(rmse)
         lines.append('  mean RMSE %.4f m, RMS %.4f m, max %.4f m over %d parts'
                      % (rmse.mean(), np.sqrt(np.mean(rmse ** 2)), rmse.max(), len(rmse)))
-        spread = recording_sigmas(held_out, ('wheel_radius', 'half_size_sum'), parts)
-        lines.append('  1-sigma between recordings (jackknife over the %d leave-one-part-out '
-                     'calibrations): r %.6f m, l+w %.5f m' % (
-                         spread.calibrations, spread.sigmas.get('wheel_radius', math.nan),
-                         spread.sigmas.get('half_size_sum', math.nan)))
+        lines.append('  1-sigma between recordings: jackknife over the %d leave-one-part-out '
+                     'calibrations r %.6f m, l+w %.5f m; spread of the bags alone r %.6f m, '
+                     'l+w %.5f m' % (spread.calibrations,
+                                     spread.part_sigmas.get('wheel_radius', math.nan),
+                                     spread.part_sigmas.get('half_size_sum', math.nan),
+                                     spread.bag_sigmas.get('wheel_radius', math.nan),
+                                     spread.bag_sigmas.get('half_size_sum', math.nan)))
         lines += ['  ' + note for note in spread.notes]
     return lines
 

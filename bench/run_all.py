@@ -185,10 +185,18 @@ HISTORY = [
     '(96.1 %). Runs of up to 4 or 8 updates instead of 2 read the simulated slip\'s heading '
     'term 25-29 % low (single updates and pairs: 8 % low); the lag-1 covariance alone left '
     '80.3 % inside the ellipses over the halves.',
-    '- The 1-sigma between recordings (holdout.recording_sigmas), 2026-12-17: with the other '
+    '- The 1-sigma between recordings (holdout.recording_spread), 2026-12-17: with the other '
     'bags cut into parts as well (as bench/calibration_holdout.py did before), the halves\' '
     'jackknife gave r 0.000107 m and l+w 0.00073 m; with the other bags whole, as the '
-    'calibration sees them, r 0.000120 m and l+w 0.0030 m (thirds: 0.000121, 0.0026).',
+    'calibration sees them, r 0.000120 m and l+w 0.0030 m (thirds: 0.000121, 0.0026). On two '
+    'simulated 40 s recordings whose radius differs by 1 %, that jackknife gave 0.000245 m '
+    'while each recording alone lay 0.0005 m from the estimate of both: the parts of a '
+    'recording share its radius. Hence the second figure, the spread of the bags calibrated '
+    'alone (0.000433 m there, 0.000116 m on the shipped bags), and the larger one reported.',
+    '- The node\'s writes, 2026-12-17 (bench/live_throughput.py --rates 20, idle machine): '
+    'batched connection writes with a writer thread per connection 302 us of node CPU per '
+    'wheel message; one shared writer (project1.socket_writer) 185-227 us; with the noise '
+    'model loaded 191-220 us.',
 ]
 
 

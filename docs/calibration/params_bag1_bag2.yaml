@@ -1,6 +1,6 @@
 # robot parameters calibrated by: rosrun project1_calibration calibrate bag1.bag bag2.bag
 # estimated: encoder_cpr, marker_x, marker_y, yaw_offset, time_offset, wheel_radius, l+w (wheel_position_x, wheel_position_y)
-# 1-sigma between recordings: encoder_cpr 0.0115, marker_x 0.0015, marker_y 0.00128, yaw_offset 0.00437, time_offset 0.00318, wheel_radius 0.00012, l+w (wheel_position_x, wheel_position_y) 0.00297
+# 1-sigma between recordings: encoder_cpr 0.0138, marker_x 0.0015, marker_y 0.00128, yaw_offset 0.00914, time_offset 0.00318, wheel_radius 0.00012, l+w (wheel_position_x, wheel_position_y) 0.00297
 # held: gear_ratio
 # odometry_noise: estimated from the ground truth; amcl: its omni-corrected alphas at update_min_d 0.2 m, update_min_a pi/6
 wheel_radius: 0.06734610132939667

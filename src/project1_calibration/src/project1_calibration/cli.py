@@ -32,7 +32,8 @@ from project1.odometry_noise import AMCL_DEFAULT_ALPHAS
 from .batch import (CALIBRATED, HOLDABLE, NOMINAL, REPORT_METHODS,
                     CalibrationError, calibrate, comparison, parameter_value,
                     prepare_course)
-from .holdout import SPREAD_PARTS, RecordingSpread, leave_one_out, recording_sigmas
+from . import holdout
+from .holdout import SPREAD_PARTS
 from .noise import DEFAULT_NOISE, estimate_noise
 
 # What users read for the fit's internal name of l + w (l and w are split by the nominal
@@ -139,17 +140,17 @@ def parameter_table(result, nominal, nominal_extrinsics, spread=None):
 
 def recording_spread(courses, parts, result, nominal, nominal_extrinsics, hold):
     """holdout.RecordingSpread of the calibration's estimates over ``parts`` cuts of each
-    bag (None for 0 parts); a bag that cannot be cut gives a note instead."""
+    bag and the bags alone (None for 0 parts); a bag that cannot be cut gives a note."""
     if not parts:
         return None
     try:
-        held_out = leave_one_out(courses, parts, progress=ProgressLine(
-            'calibrating without one part of %d in turn' % parts), nominal=nominal,
-            nominal_extrinsics=nominal_extrinsics, hold=hold)
+        return holdout.recording_spread(
+            courses, parts, result.estimated,
+            progress=ProgressLine('calibrating again for the 1-sigma between recordings'),
+            nominal=nominal, nominal_extrinsics=nominal_extrinsics, hold=hold)
     except (ValueError, CalibrationError) as error:
-        return RecordingSpread(parts, 0, {}, ['no 1-sigma between recordings: %s'
-                                              % _one_line(error)])
-    return recording_sigmas(held_out, result.estimated, parts)
+        return holdout.RecordingSpread(parts, 0, 0, {}, {}, {}, [
+            'no 1-sigma between recordings: %s' % _one_line(error)])
 
 
 def error_table(table):
@@ -279,7 +280,8 @@ def calibrate_main(argv=None):
           'iterations, %d residual evaluations; %d calibrations for the 1-sigma between '
           'recordings %.2f s)' % (len(courses), total, read_seconds, result.fit_seconds,
                                   result.fit_iterations, result.fit_evaluations,
-                                  spread.calibrations if spread else 0, spread_seconds))
+                                  spread.calibrations + spread.bags if spread else 0,
+                                  spread_seconds))
     print('wrote %s' % args.output)
     for path in plots:
         print('wrote %s' % path)
@@ -301,10 +303,10 @@ def calibration_report(result, table, nominal, nominal_extrinsics, spread=None):
               "fit's Jacobian, scaled for residuals correlated over %.0f ground-truth samples"
               % (result.distance, result.rotation, result.correlation_time)]
     if spread is not None and spread.calibrations:
-        lines.append('rec. 1-sigma (between recordings): the jackknife over %d calibrations, '
-                     'each without one part of a bag cut at standstills into %d: how far an '
-                     'estimate moves when part of the data is another recording'
-                     % (spread.calibrations, spread.parts))
+        lines.append('rec. 1-sigma (between recordings): the larger of the jackknife over %d '
+                     'calibrations, each without one part of a bag cut at standstills into %d, '
+                     'and the spread of the %d bags calibrated each alone (where two or more '
+                     'show the parameter)' % (spread.calibrations, spread.parts, spread.bags))
     if spread is not None:
         lines += ['  ' + note for note in spread.notes]
     if result.warnings:

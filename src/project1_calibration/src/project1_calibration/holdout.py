@@ -2,10 +2,17 @@
 
 The shipped bags are two recordings; what comes closest to a third that the calibration has
 not seen is a part of one, cut where the robot stands still. ``course_parts`` makes the
-cuts, ``leave_one_out`` calibrates on all but one part at a time, and ``recording_sigmas``
-turns the spread of those calibrations into a 1-sigma of the full calibration's estimates
-(the jackknife): how far an estimate moves when a part of the data is replaced by another
-recording, where the fit's own 1-sigma only says how well its residuals pin it down.
+cuts, ``leave_one_out`` calibrates on all but one part at a time, and ``recording_spread``
+turns the spread of those calibrations, and that of the bags calibrated each alone, into a
+1-sigma of the estimates: how far an estimate moves when the data are another recording,
+where the fit's own 1-sigma only says how well its residuals pin it down.
+
+Two figures, because each misses what the other sees. The jackknife over the
+leave-one-part-out calibrations treats the parts as recordings, but the parts of one bag
+share its floor, tyres and load: when a recording differs as a whole, the rest of it stays
+in every calibration that leaves out one of its parts. The bags' own calibrations show that
+difference, but two bags give a spread of one degree of freedom, and a bag that cannot show
+a parameter (no rotation: no l+w) gives none. The 1-sigma is the larger of the two.
 """
 
 import math
@@ -13,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .batch import calibrate, course_piece
+from .batch import CalibrationError, calibrate, course_piece
 
 SPREAD_PARTS = 2   # calibrate's default: each bag cut into halves
 
@@ -79,22 +86,52 @@ def jackknife_sigma(values):
 @dataclass
 class RecordingSpread:
     parts: int
-    calibrations: int
-    sigmas: dict      # parameter name -> 1-sigma between recordings (estimated ones only)
+    calibrations: int   # leave-one-part-out calibrations
+    bags: int           # bags calibrated each alone
+    sigmas: dict        # parameter name -> 1-sigma between recordings (the larger figure)
+    part_sigmas: dict   # ... the jackknife over the leave-one-part-out calibrations
+    bag_sigmas: dict    # ... the spread of the bags' own calibrations (two bags or more)
     notes: list
+    held_out: list = None   # the [HeldOut] behind part_sigmas
 
 
-def recording_sigmas(held_out, estimated, parts):
-    """RecordingSpread of the estimates named in ``estimated`` over [HeldOut]: a parameter
-    some calibration had to hold gets a note instead of a figure."""
-    sigmas, notes = {}, []
+def recording_spread(courses, parts, estimated, progress=None, **calibrate_args):
+    """RecordingSpread of the parameters named in ``estimated``: the leave-one-part-out
+    calibrations over ``parts`` cuts of each bag with ground truth, and each such bag
+    calibrated alone. ``progress(done, total)`` as it goes. ValueError when a bag cannot be
+    cut."""
+    courses = [c for c in courses if c.ground_truth is not None]
+    own = []
+    total = len(courses) * (parts + 1)
+
+    def part_progress(done, _):
+        if progress is not None:
+            progress(done, total)
+
+    held_out = leave_one_out(courses, parts, part_progress, **calibrate_args)
+    notes = []
+    for course in courses if len(courses) > 1 else ():
+        try:
+            own.append(calibrate([course], **calibrate_args))
+        except CalibrationError as error:
+            notes.append('%s alone: %s' % (course.name, error))
+        part_progress(len(held_out) + len(own), total)
+    if progress is not None:
+        progress(total, total)
+    part_sigmas, bag_sigmas, sigmas = {}, {}, {}
     for name in estimated:
         values = [h.result.estimates[name].value for h in held_out
                   if not h.result.estimates[name].held]
-        if len(values) < len(held_out) or len(values) < 2:
-            notes.append('%s: held in %d of the %d leave-one-part-out calibrations, so no '
-                         'spread between recordings' % (name, len(held_out) - len(values),
-                                                        len(held_out)))
-            continue
-        sigmas[name] = jackknife_sigma(values)
-    return RecordingSpread(parts, len(held_out), sigmas, notes)
+        if len(values) == len(held_out) and len(values) > 1:
+            part_sigmas[name] = jackknife_sigma(values)
+        else:
+            notes.append('%s: held in %d of the %d leave-one-part-out calibrations'
+                         % (name, len(held_out) - len(values), len(held_out)))
+        alone = [r.estimates[name].value for r in own if not r.estimates[name].held]
+        if len(alone) > 1:
+            bag_sigmas[name] = float(np.std(alone, ddof=1))
+        figures = [f[name] for f in (part_sigmas, bag_sigmas) if name in f]
+        if figures:
+            sigmas[name] = max(figures)
+    return RecordingSpread(parts, len(held_out), len(own), sigmas, part_sigmas, bag_sigmas,
+                           notes, held_out)

@@ -243,8 +243,8 @@ def main(argv=None):
         'names the script that measures it alone. Benchmarks are not tests: nothing asserts '
         'a time, and CI times nothing.',
         '',
-        'The machine below was **shared with other developers working at the same time** '
-        '(builds, test suites): figures are the best of a few runs where the script repeats, '
+        'The machine below has 2 cores and may run other work at the same time (builds, test '
+        'suites): figures are the best of a few runs where the script repeats, '
         'and can be off by tens of percent from a quiet machine; the load averages before '
         'and after are given.',
         '',

@@ -10,7 +10,7 @@ from project1.frames import GroundTruthExtrinsics, compose, inverse
 from project1.integration import IntegrationMethod, euler_step
 from project1.kinematics import WHEELS, RobotGeometry
 from project1.odometry import Event, Pose2D, Skip
-from project1.pipeline import OdometryPipeline, RateLimitedWarnings, seconds
+from project1.pipeline import SET_POSE_AFTER_NS, OdometryPipeline, RateLimitedWarnings, seconds
 
 S = 1000000000       # ns per s
 T0 = 1649348542 * S  # a stamp of the course bags' day
@@ -120,8 +120,10 @@ def test_set_pose_moves_the_pose_and_publishes_after_the_last_output():
     result = pipeline.set_pose(3.0, -1.0, 0.25, now=T0)  # a clock behind the data
     assert result.refusal is None
     output = result.output
-    assert (output.stamp, output.x, output.y, output.theta) == (T0 + 2 * STEP + 1, 3.0, -1.0,
-                                                                0.25)
+    assert (output.stamp, output.x, output.y, output.theta) == (
+        T0 + 2 * STEP + SET_POSE_AFTER_NS, 3.0, -1.0, 0.25)
+    # an instant later, and still later in float seconds too (as tf2's Python buffer holds it)
+    assert seconds(output.stamp) > seconds(T0 + 2 * STEP)
     assert (output.vx, output.vy, output.omega) == (0.0, 0.0, 0.0)
     assert pipeline.set_pose(0.0, 0.0, 0.0, now=T0 + 10 * S).output.stamp == T0 + 10 * S
     pipeline.set_pose(3.0, -1.0, 0.25, now=T0 + 10 * S)

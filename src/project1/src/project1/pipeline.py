@@ -30,6 +30,10 @@ from .odometry import Event, Pose2D, Skip, WheelOdometry
 from .odometry_noise import PoseCovariance
 
 NANOSECONDS = 1000000000
+# A set_pose with the clock behind the data goes out this long after the last output: a
+# listener that holds stamps as float seconds (tf2's Python buffer; 238 ns apart at today's
+# epoch) must still tell it from that output's transform.
+SET_POSE_AFTER_NS = 1000
 
 
 def seconds(stamp):
@@ -254,8 +258,8 @@ class OdometryPipeline:
 
     def set_pose(self, x, y, theta, now):
         """Moves the pose (the tick baseline stays, so motion goes on smoothly) and publishes
-        it at ``now`` (ns), or an instant after the last output so that TF, which ignores a
-        second transform at a stamp it has, carries it too."""
+        it at ``now`` (ns), or SET_POSE_AFTER_NS after the last output so that TF, which
+        ignores a second transform at a stamp it has, carries it too."""
         try:
             pose = Pose2D(x, y, theta)
         except ValueError as error:
@@ -267,7 +271,7 @@ class OdometryPipeline:
             # world -> odom not settled yet: the poses kept are not on odom's new path
             self._alignment.clear_history()
         last = self._last_output_stamp
-        stamp = last + 1 if last is not None and now <= last else now
+        stamp = last + SET_POSE_AFTER_NS if last is not None and now <= last else now
         return SetPoseResult(self._output(stamp, pose.x, pose.y, pose.theta, 0.0, 0.0, 0.0))
 
     def set_method(self, value):

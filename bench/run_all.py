@@ -195,8 +195,12 @@ HISTORY = [
     'alone (0.000433 m there, 0.000116 m on the shipped bags), and the larger one reported.',
     '- The node\'s writes, 2026-12-17 (bench/live_throughput.py --rates 20, idle machine): '
     'batched connection writes with a writer thread per connection 302 us of node CPU per '
-    'wheel message; one shared writer (project1.socket_writer) 185-227 us; with the noise '
+    'wheel message; one shared writer (project1.socket_writer) 174-227 us; with the noise '
     'model loaded 191-220 us.',
+    '- Deferring the shared writer\'s wake to the end of one wheel message\'s four publishes '
+    '(one wake, no wait for the interpreter in between), 2026-12-17: 175-209 us of node CPU '
+    'per wheel message at 20x against 185-222 us without, interleaved runs: no gain beyond '
+    'the run-to-run spread, not kept.',
 ]
 
 

@@ -133,3 +133,22 @@ def test_writes_from_many_threads_keep_each_threads_order():
     pairs = [struct.unpack_from('<II', data, k) for k in range(0, len(data), 8)]
     for thread in range(4):
         assert [k for t, k in pairs if t == thread] == list(range(500))
+
+
+def test_a_socket_that_raises_anything_ends_its_channel_and_not_the_writer():
+    class Broken:
+        def send(self, data, flags=0):
+            raise ValueError('a socket gone odd')
+
+    writer = SocketWriter()
+    broken = writer.channel(lambda: Broken())
+    near, far = socket.socketpair()
+    fine = writer.channel(lambda: near)
+    broken.write(b'x')
+    deadline = time.monotonic() + 5
+    while broken.error is None and time.monotonic() < deadline:
+        time.sleep(0.001)
+    with pytest.raises(ValueError):
+        broken.write(b'y')
+    fine.write(b'still here')
+    assert receive(far, 10) == b'still here'

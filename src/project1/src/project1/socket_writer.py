@@ -80,8 +80,8 @@ class Channel:
                 sent = sock.send(out, socket.MSG_DONTWAIT)
             except (BlockingIOError, InterruptedError):
                 break
-            except OSError as error:
-                self._fail(error)
+            except Exception as error:  # OSError, or a socket gone odd: this channel ends,
+                self._fail(error)        # the writer thread goes on for the others
                 return True
             self.sent_bytes += sent
             out = out[sent:]

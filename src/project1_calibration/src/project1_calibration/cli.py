@@ -303,10 +303,12 @@ def calibration_report(result, table, nominal, nominal_extrinsics, spread=None):
               "fit's Jacobian, scaled for residuals correlated over %.0f ground-truth samples"
               % (result.distance, result.rotation, result.correlation_time)]
     if spread is not None and spread.calibrations:
-        lines.append('rec. 1-sigma (between recordings): the larger of the jackknife over %d '
-                     'calibrations, each without one part of a bag cut at standstills into %d, '
-                     'and the spread of the %d bags calibrated each alone (where two or more '
-                     'show the parameter)' % (spread.calibrations, spread.parts, spread.bags))
+        jackknife = ('the jackknife over %d calibrations, each without one part of a bag cut '
+                     'at standstills into %d' % (spread.calibrations, spread.parts))
+        lines.append('rec. 1-sigma (between recordings): ' + (
+            'the larger of %s, and the spread of the %d bags calibrated each alone (where two '
+            'or more show the parameter)' % (jackknife, spread.bags) if spread.bags else
+            jackknife + ' (one bag: no spread between bags)'))
     if spread is not None:
         lines += ['  ' + note for note in spread.notes]
     if result.warnings:

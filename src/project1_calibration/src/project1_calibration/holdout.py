@@ -55,8 +55,7 @@ def leave_one_out(courses, parts, progress=None, **calibrate_args):
     """[HeldOut] for every part of every course with ground truth: calibrated on the other
     courses and on the rest of its own (the parts before it and those after it, each a
     recording of its own). ``progress(done, total)`` (a project1.progress.ProgressLine) as it
-    goes;
-    ``calibrate_args`` go to batch.calibrate. ValueError when a course cannot be cut."""
+    goes; ``calibrate_args`` go to batch.calibrate. ValueError when a course cannot be cut."""
     courses = [c for c in courses if c.ground_truth is not None]
     pieces = [course_parts(course, parts) for course in courses]
     total = sum(len(p) for p in pieces)
@@ -101,8 +100,9 @@ def recording_spread(courses, parts, estimated, progress=None, **calibrate_args)
     calibrated alone. ``progress(done, total)`` as it goes. ValueError when a bag cannot be
     cut."""
     courses = [c for c in courses if c.ground_truth is not None]
+    alone = courses if len(courses) > 1 else []
     own = []
-    total = len(courses) * (parts + 1)
+    total = len(courses) * parts + len(alone)
 
     def part_progress(done, _):
         if progress is not None:
@@ -110,7 +110,7 @@ def recording_spread(courses, parts, estimated, progress=None, **calibrate_args)
 
     held_out = leave_one_out(courses, parts, part_progress, **calibrate_args)
     notes = []
-    for course in courses if len(courses) > 1 else ():
+    for course in alone:
         try:
             own.append(calibrate([course], **calibrate_args))
         except CalibrationError as error:
@@ -127,9 +127,9 @@ def recording_spread(courses, parts, estimated, progress=None, **calibrate_args)
         else:
             notes.append('%s: held in %d of the %d leave-one-part-out calibrations'
                          % (name, len(held_out) - len(values), len(held_out)))
-        alone = [r.estimates[name].value for r in own if not r.estimates[name].held]
-        if len(alone) > 1:
-            bag_sigmas[name] = float(np.std(alone, ddof=1))
+        by_bag = [r.estimates[name].value for r in own if not r.estimates[name].held]
+        if len(by_bag) > 1:
+            bag_sigmas[name] = float(np.std(by_bag, ddof=1))
         figures = [f[name] for f in (part_sigmas, bag_sigmas) if name in f]
         if figures:
             sigmas[name] = max(figures)

@@ -37,6 +37,13 @@ def receive(sock, size, timeout=5.0):
     return data
 
 
+def wait_for_error(channel, timeout=5.0):
+    """Until the writer has recorded a send's error on ``channel``."""
+    deadline = time.monotonic() + timeout
+    while channel.error is None and time.monotonic() < deadline:
+        time.sleep(0.001)
+
+
 def message(seq, size):
     return struct.pack('<I', seq) + b'x' * (size - 4)
 
@@ -97,9 +104,7 @@ def test_a_failed_send_is_raised_by_the_next_write_and_later_ones_do_nothing():
     channel = writer.channel(lambda: near)
     far.close()
     channel.write(b'lost')
-    deadline = time.monotonic() + 5
-    while channel.error is None and time.monotonic() < deadline:
-        time.sleep(0.001)
+    wait_for_error(channel)
     with pytest.raises(OSError):
         channel.write(b'next')
     channel.write(b'after')  # the publisher has let it go: nothing raised, nothing sent
@@ -145,9 +150,7 @@ def test_a_socket_that_raises_anything_ends_its_channel_and_not_the_writer():
     near, far = socket.socketpair()
     fine = writer.channel(lambda: near)
     broken.write(b'x')
-    deadline = time.monotonic() + 5
-    while broken.error is None and time.monotonic() < deadline:
-        time.sleep(0.001)
+    wait_for_error(broken)
     with pytest.raises(ValueError):
         broken.write(b'y')
     fine.write(b'still here')

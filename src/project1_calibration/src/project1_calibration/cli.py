@@ -387,14 +387,14 @@ def write_noise_plots(directory, result, estimate, every=10.0):
         if course.ground_truth is None:
             continue
         model = estimate.fit.noise
-        truth = estimate.truth[course.name]
-        updates = amcl_updates(course, result.geometry, result.extrinsics, truth)
+        truth_noise = estimate.truth[course.name]
+        updates = amcl_updates(course, result.geometry, result.extrinsics, truth_noise)
         sigmas = model_sigmas(model, updates)
         normalised = [error / (sigma ** 2 + truth) ** 0.5 for error, sigma, truth in zip(
             (updates.along, updates.across, updates.heading), sigmas,
             (updates.truth_position, updates.truth_across, updates.truth_heading))]
         check = ellipse_consistency(course, result.geometry, result.extrinsics, model,
-                                    truth=truth)
+                                    truth=truth_noise)
         evaluation = evaluate(odometry_trajectory(course.stamps, course.ticks, result.geometry,
                                                   METHOD), course.ground_truth,
                               result.extrinsics)

@@ -16,11 +16,11 @@ import pathlib
 import sys
 import numpy as np
 
-from project1.bag_io import POSE_TOPIC, WHEEL_TOPIC
-from project1.integration import IntegrationMethod
-from project1.progress import ProgressLine
-from project1_calibration.batch import course_evaluations
-from project1_calibration.cli import read_bags
+from project1.bags.course import POSE_TOPIC, WHEEL_TOPIC
+from project1.core.integration import IntegrationMethod
+from project1.tools.progress import ProgressLine
+from project1_calibration.fit import course_evaluations
+from project1_calibration.tools.calibrate import read_bags
 from project1_calibration.holdout import recording_spread
 
 REPO_ROOT = pathlib.Path(__file__).resolve().parent.parent

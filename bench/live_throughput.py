@@ -34,10 +34,10 @@ import xmlrpc.client
 import genpy
 import rosbag
 
-from project1.bag_io import POSE_TOPIC, WHEEL_TOPIC
-from project1.odometry import WheelReader
-from project1.offline import odometry_for, odometry_from_bag
-from project1.progress import ProgressLine
+from project1.bags.course import POSE_TOPIC, WHEEL_TOPIC
+from project1.core.odometry import WheelReader
+from project1.offline.bag_odometry import odometry_for, odometry_from_bag
+from project1.tools.progress import ProgressLine
 from ros_processes import NODE, BenchError, Processes, start_master, start_odometry_node, \
     subscribers, wait_for
 

@@ -3,7 +3,7 @@
 
 For each course bag: the command through `rosrun project1 odometry_from_bag` and as a
 direct process (interpreter start-up and imports included), the same work in-process, the
-reading and the writing alone (project1.rawbag), the core alone (WheelOdometry.update over
+reading and the writing alone (project1.bags.ros1_bag), the core alone (WheelOdometry.update over
 decoded messages), and, for comparison, rosbag's Python API reading the input and writing
 the output. Each figure is the best of --repeats runs (the machine is shared; the best is
 the least disturbed).
@@ -22,10 +22,11 @@ import time
 import rosbag
 from sensor_msgs.msg import JointState
 
-from project1.bag_io import WHEEL_TOPIC
-from project1.offline import odometry_for, odometry_from_bag
-from project1.pipeline import OdometryPipeline
-from project1.rawbag import read_bag, write_bag
+from project1.bags.course import WHEEL_TOPIC
+from project1.offline.bag_odometry import odometry_for, odometry_from_bag
+from project1.core.pipeline import OdometryPipeline
+from project1.bags.ros1_bag import write_bag
+from project1.bags.access import read_bag
 
 REPO_ROOT = pathlib.Path(__file__).resolve().parent.parent
 DEFAULT_BAGS = [REPO_ROOT.parent / 'shared' / 'bags' / name for name in ('bag1.bag', 'bag2.bag')]
@@ -169,7 +170,7 @@ def report_lines(figures):
         '  core alone (WheelOdometry.update on decoded messages): %.0f msgs/s = %.0fx real time'
         % (together['wheel_messages'] / together['core'],
            together['duration'] / together['core']),
-        '  rosbag\'s Python API instead of project1.rawbag: reading %.3f s, writing %.3f s '
+        '  rosbag\'s Python API instead of project1.bags.ros1_bag: reading %.3f s, writing %.3f s '
         '(rawbag: %.3f s, %.3f s)' % (together['rosbag_read'], together['rosbag_write'],
                                       together['read'], together['write']),
         '  (best of %d runs each)' % figures['repeats'],

@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """What ROS 2 bags cost: the course bags read as rosbag2 (converted here with
-rosbags-convert, sqlite3 and MCAP) against the ROS 1 fast path (project1.rawbag), and
+rosbags-convert, sqlite3 and MCAP) against the ROS 1 fast path (project1.bags.ros1_bag), and
 rosbags' own rosbag1 reader against rawbag on the ROS 1 files.
 
 - read_course_bag of bag1 + bag2 (what calibrate reads), each form in a fresh interpreter,
@@ -26,7 +26,7 @@ DEFAULT_BAGS = [REPO_ROOT.parent / 'shared' / 'bags' / name for name in ('bag1.b
 READ_COURSE = '''
 import sys, time
 started = time.perf_counter()
-from project1.bag_io import read_course_bag
+from project1.bags.course import read_course_bag
 for path in sys.argv[1:]:
     read_course_bag(path)
 print(time.perf_counter() - started)
@@ -63,12 +63,12 @@ def read_course_seconds(paths, repeats):
 
 def raw_reading(bags, repeats):
     """{reader: best seconds} of every message of ``bags`` as raw bytes."""
-    from project1 import rawbag
+    from project1.bags import ros1_bag
     from rosbags.rosbag1 import Reader
 
     def rawbag_read():
         for bag in bags:
-            with rawbag.RawBagReader(bag) as reader:
+            with ros1_bag.RawBagReader(bag) as reader:
                 for message in reader.messages():
                     message.data
 
@@ -80,28 +80,28 @@ def raw_reading(bags, repeats):
 
     def rosbag_api_read():
         for bag in bags:
-            with rawbag.RosbagReader(bag) as reader:
+            with ros1_bag.RosbagReader(bag) as reader:
                 for message in reader.messages():
                     message.data
 
     counts = 0
     for bag in bags:
-        with rawbag.RawBagReader(bag) as reader:
+        with ros1_bag.RawBagReader(bag) as reader:
             counts += reader.message_count()
-    return counts, {'project1.rawbag': best_of(repeats, rawbag_read),
+    return counts, {'project1.bags.ros1_bag': best_of(repeats, rawbag_read),
                     'rosbags.rosbag1': best_of(repeats, rosbags_read),
                     "rosbag's Python API": best_of(repeats, rosbag_api_read)}
 
 
 def odometry_seconds(source, work_dir, repeats, name):
-    from project1 import offline
-    from project1.config import OdometryNodeConfig
+    from project1.offline import bag_odometry
+    from project1.core.config import OdometryNodeConfig
     out = os.path.join(work_dir, name)
 
     def run():
         if os.path.isdir(out):
             shutil.rmtree(out)
-        offline.odometry_from_bag(source, out, OdometryNodeConfig())
+        bag_odometry.odometry_from_bag(source, out, OdometryNodeConfig())
     return best_of(repeats, run)
 
 
@@ -110,7 +110,7 @@ def measure(bags=DEFAULT_BAGS, repeats=3):
     bags = [str(bag) for bag in bags]
     figures = {'bags': [pathlib.Path(bag).stem for bag in bags], 'repeats': repeats}
     with tempfile.TemporaryDirectory(prefix='ros2_bags_') as work_dir:
-        forms = {'ROS 1 (project1.rawbag)': bags}
+        forms = {'ROS 1 (project1.bags.ros1_bag)': bags}
         for storage in ('sqlite3', 'mcap'):
             forms['ROS 2, %s' % storage] = [
                 convert(bag, os.path.join(work_dir, '%s_%s' % (pathlib.Path(bag).stem, storage)),
@@ -129,7 +129,7 @@ def report_lines(figures):
     names = ' + '.join(figures['bags'])
     lines = ['read_course_bag of %s (what calibrate reads) in a fresh interpreter, imports '
              'included, best of %d:' % (names, figures['repeats'])]
-    base = figures['read_course']['ROS 1 (project1.rawbag)']
+    base = figures['read_course']['ROS 1 (project1.bags.ros1_bag)']
     for form, seconds in figures['read_course'].items():
         lines.append('  %-28s %.3f s%s' % (form, seconds, '' if seconds == base
                                            else '  (+%.3f s)' % (seconds - base)))

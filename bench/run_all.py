@@ -10,7 +10,7 @@
 5. calibration held out (bench/calibration_holdout.py): parts of bag1 and bag2 evaluated
    with the calibration of the rest;
 6. ROS 2 bags (bench/ros2_bags.py): bag1 and bag2 read as rosbag2 through rosbags, against
-   the ROS 1 fast path; rosbags' rosbag1 reader against project1.rawbag.
+   the ROS 1 fast path; rosbags' rosbag1 reader against project1.bags.ros1_bag.
 
 Benchmarks are not tests: nothing here asserts a time. ROS masters use ports 11461-11469.
 
@@ -111,16 +111,16 @@ NOTES = [
     '',
     '- Offline: *process* is `python3 src/project1/nodes/odometry_from_bag IN --output OUT` '
     'from start to exit; *in-proc* the same work without interpreter start-up and imports, '
-    'split into *read* (project1.rawbag: the whole file, chunk by chunk), *odometry* '
+    'split into *read* (project1.bags.ros1_bag: the whole file, chunk by chunk), *odometry* '
     '(JointState decoding, WheelOdometry, filling and serialising the four outputs, sorting) '
     'and *write*. `rosrun` itself adds a constant (its rospack look-up) on top. *core* is '
     'WheelOdometry.update alone on decoded messages. The rosbag columns are what rosbag\'s '
-    'Python API takes to read the input and write the output, the reason project1.rawbag '
+    'Python API takes to read the input and write the output, the reason project1.bags.ros1_bag '
     'exists.',
     '- ROS 2 bags: converted from bag1 and bag2 with rosbags-convert; the difference to the '
     'ROS 1 row is importing rosbags, building the type stores and converting every message '
     'read from CDR to ROS 1 bytes (rosbags\' generated code). rosbags\' own rosbag1 reader is '
-    'slower than project1.rawbag, which stays the ROS 1 path.',
+    'slower than project1.bags.ros1_bag, which stays the ROS 1 path.',
     '- Latency: the probe publishes with a synchronous publisher and subscribes /odom in one '
     'process; the figure includes both serialisations and the loopback TCP hops.',
     '- Live throughput: the node\'s CPU time per message gives the rate it can sustain; '
@@ -136,7 +136,7 @@ HISTORY = [
     'How some of the code\'s numbers were found, when they were chosen (the comments in '
     'the code give only the reasons).',
     '',
-    '- The odometry node\'s pacing credit (`project1.backlog.CREDIT`, 20 ms): with 5 ms (the '
+    '- The odometry node\'s pacing credit (`project1.core.backlog.CREDIT`, 20 ms): with 5 ms (the '
     'sleep granularity alone), input close to `~max_rate` (a bag at 20x, ~980 msg/s) '
     'queued up and the 20x latency p99 was 120 ms; with 0.1 s it fell to 0.95 ms, but '
     'bursts of 100 messages went out at once and overflowed `rosbag record`\'s queues of '
@@ -149,7 +149,7 @@ HISTORY = [
     'while the node\'s socket thread waits for the interpreter); with `--queue 100000` the '
     'node received every message up to 400x.',
     '- Calibration fit time, bag1 + bag2: 2.4 s, then 1.3 s once the wheel speeds were '
-    'prepared once per series (`project1.evaluation.WheelSteps`), then about 1 s (Calibration '
+    'prepared once per series (`project1.evaluation.metrics.WheelSteps`), then about 1 s (Calibration '
     'time above) once each whole course was integrated once per residual evaluation instead '
     'of once per overlapping window (8 times over); the estimates did not change in 6 digits.',
     '- Calibration over windows, not whole bags: fitted over whole bags the parameters '
@@ -171,7 +171,7 @@ HISTORY = [
     'wake for every single message, so batches stay small); at 50-400x 148-179 us. The '
     'original C++ node, measured the same way on this machine: 291-308 us.',
     '- odometry_from_bag on bag2 (103 s): 0.6 s direct and ~1.0 s through rosrun before; '
-    'project1.wire (no genpy objects), a merge instead of a sort, math instead of numpy per '
+    'project1.bags.wire (no genpy objects), a merge instead of a sort, math instead of numpy per '
     'step, and no genpy/numpy/yaml import on its path: 0.33 s direct (316x); through rosrun '
     '0.55-0.79 s (130-190x): rosrun itself takes 0.2-0.33 s (two catkin_find runs, a find).',
     '- The ground truth\'s yaw noise in the noise model, 2026-12-17: measured from the second '
@@ -195,7 +195,7 @@ HISTORY = [
     'alone (0.000433 m there, 0.000116 m on the shipped bags), and the larger one reported.',
     '- The node\'s writes, 2026-12-17 (bench/live_throughput.py --rates 20, idle machine): '
     'batched connection writes with a writer thread per connection 302 us of node CPU per '
-    'wheel message; one shared writer (project1.socket_writer) 174-227 us; with the noise '
+    'wheel message; one shared writer (project1.ros1.socket_writer) 174-227 us; with the noise '
     'model loaded 191-220 us.',
     '- Deferring the shared writer\'s wake to the end of one wheel message\'s four publishes '
     '(one wake, no wait for the interpreter in between), 2026-12-17: 175-209 us of node CPU '

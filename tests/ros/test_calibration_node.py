@@ -21,9 +21,9 @@ from geometry_msgs.msg import PoseStamped  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
 
-from project1.kinematics import WHEELS, RobotGeometry  # noqa: E402
-from project1.params_file import load_params_file  # noqa: E402
-from project1.simulator import SimulationConfig, simulate  # noqa: E402
+from project1.core.kinematics import WHEELS, RobotGeometry  # noqa: E402
+from project1.core.params_file import load_params_file  # noqa: E402
+from project1.sim.simulator import SimulationConfig, simulate  # noqa: E402
 from testsupport.ros_harness import TIMEOUT, LaunchingTestCase, Roslaunch, \
     wait_until  # noqa: E402
 

@@ -34,7 +34,7 @@ from rosgraph_msgs.msg import Log  # noqa: E402
 
 from testsupport import reference_equations as equations  # noqa: E402
 from testsupport.fault_case import CMD_VEL_REJECTED, GAP, LENGTH_MISMATCH, MISSING_WHEEL, \
-    NO_POSITION, NON_FINITE, NOT_A_JOINT_STATE, OLD_STAMP, REPEATED_STAMP, SET_POSE_REFUSED, \
+    NO_POSITION, NON_FINITE, OLD_STAMP, REPEATED_STAMP, SET_POSE_REFUSED, \
     START_POSE, TIME_JUMP_RESET, WHEEL_SPEED_LIMIT, ZERO_STAMP, FaultCase, finite, \
     joint_state, pose_of, twist_of  # noqa: E402
 from testsupport.odometry_case import SET_POSE_TEXT, TOLERANCE  # noqa: E402

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Under load: a simulated course-format bag (project1.simulator, freestyle, 90 s) played
+"""Under load: a simulated course-format bag (project1.sim.simulator, freestyle, 90 s) played
 with ``rosbag play -r 20`` (~1000 wheel messages a second) through the real node
 (project1.launch). Every input gives exactly one odom, cmd_vel, TF and wheels_rpm, none
 lost, in the input's order, and each odom equals the equations computed from the bag
@@ -27,9 +27,9 @@ from geometry_msgs.msg import TwistStamped  # noqa: E402
 from nav_msgs.msg import Odometry  # noqa: E402
 from tf2_msgs.msg import TFMessage  # noqa: E402
 
-from project1.bag_io import write_course_bag  # noqa: E402
+from project1.bags.course import write_course_bag  # noqa: E402
 from project1.msg import WheelSpeed  # noqa: E402
-from project1.simulator import SimulationConfig, simulate  # noqa: E402
+from project1.sim.simulator import SimulationConfig, simulate  # noqa: E402
 from testsupport import reference_equations as equations  # noqa: E402
 from testsupport.fault_case import finite, pose_of, twist_of  # noqa: E402
 from testsupport.ros_harness import NODE, Inbox, transforms_stamp, wait_until  # noqa: E402

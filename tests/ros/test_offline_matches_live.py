@@ -6,7 +6,7 @@ bag2 with Euler). Each course bag's /wheel_states messages are published to its 
 bag order, in bursts (waiting for the outputs to catch up, so nothing queues up without
 bound); the node's /odom, /cmd_vel, /wheels_rpm and /tf are received raw (rospy.AnyMsg, the
 bytes as the node serialised them, header seq included) and compared with the same topics
-of the bag that project1.offline writes for that bag and method: the same number of
+of the bag that project1.offline.bag_odometry writes for that bag and method: the same number of
 messages, and each equal byte for byte. /tf is shared by the two nodes: its messages are
 told apart by the publisher's caller id. Absent course bags skip (fail under CI=true).
 """
@@ -25,8 +25,8 @@ import rospy  # noqa: E402
 import rostest  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 
-from project1.integration import IntegrationMethod  # noqa: E402
-from project1.offline import odometry_for, odometry_from_bag  # noqa: E402
+from project1.core.integration import IntegrationMethod  # noqa: E402
+from project1.offline.bag_odometry import odometry_for, odometry_from_bag  # noqa: E402
 from testsupport.ros_harness import Inbox, course_bag_or_skip, \
     wait_until  # noqa: E402
 

@@ -3,7 +3,7 @@ messages slipped in among valid readings, the outputs compared with a clean run 
 reference equations (tests/testsupport/reference_equations.py), and the node's warnings
 read from /rosout.
 
-The node's words for each problem are written out here (from project1.odometry's Skip and
+The node's words for each problem are written out here (from project1.core.odometry's Skip and
 Event and the node's warnings), not imported: the tests check that the log says them.
 """
 

@@ -1,12 +1,12 @@
-"""The node's ~align_to_ground_truth transform (project1.alignment.FirstPoseAlignment):
+"""The node's ~align_to_ground_truth transform (project1.core.alignment.FirstPoseAlignment):
 world -> odom puts the odometry pose at the first ground-truth stamp on that pose."""
 
 import math
 
 import pytest
 
-from project1.alignment import FirstPoseAlignment
-from project1.frames import GroundTruthExtrinsics, compose
+from project1.core.alignment import FirstPoseAlignment
+from project1.core.frames import GroundTruthExtrinsics, compose
 
 PERIOD = 0.02  # s between odometry poses (the wheels' ~49 Hz)
 MARKER = GroundTruthExtrinsics(marker_x=0.03, marker_y=-0.012, yaw_offset=-0.04,

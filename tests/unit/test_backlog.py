@@ -1,4 +1,4 @@
-"""project1.backlog.PacedBacklog: the node's input queue, paced to ~max_rate with a burst
+"""project1.core.backlog.PacedBacklog: the node's input queue, paced to ~max_rate with a burst
 credit, on a simulated clock."""
 
 import queue
@@ -6,7 +6,7 @@ import threading
 
 import pytest
 
-from project1.backlog import PacedBacklog
+from project1.core.backlog import PacedBacklog
 
 
 class SimulatedTime:

@@ -1,4 +1,4 @@
-"""project1.bag_io: course bags to numpy series and back; project1.progress.
+"""project1.bags.course: course bags to numpy series and back; project1.tools.progress.
 
 The series are checked against the recording they were simulated from, and on the course
 bags against a plain reading through rosbag's own API (rosbag decodes the messages itself).
@@ -15,13 +15,13 @@ from geometry_msgs.msg import PoseStamped
 from sensor_msgs.msg import JointState
 
 from conftest import course_bag
-from project1.bag_io import (NON_FINITE_POSE, CourseBagError, read_course_bag,
-                             write_course_bag)
-from project1.frames import GroundTruthExtrinsics
-from project1.kinematics import WHEELS
-from project1.odometry import Skip
-from project1.progress import ProgressLine
-from project1.simulator import SimulationConfig, simulate
+from project1.bags.course import NON_FINITE_POSE, read_course_bag, write_course_bag
+from project1.bags.records import CourseBagError
+from project1.core.frames import GroundTruthExtrinsics
+from project1.core.kinematics import WHEELS
+from project1.core.odometry import Skip
+from project1.tools.progress import ProgressLine
+from project1.sim.simulator import SimulationConfig, simulate
 
 T0 = 1649348542.0
 
@@ -277,17 +277,17 @@ def test_progress_line_on_a_terminal_redraws_one_line():
 
 
 def test_a_wheel_message_that_does_not_decode_is_skipped_and_counted(recording, tmp_path):
-    from project1 import rawbag
-    from project1.bag_io import UNDECODABLE
+    from project1.bags import access, records, ros1_bag
+    from project1.bags.course import UNDECODABLE
     good = tmp_path / 'good.bag'
     write_course_bag(good, recording)
-    with rawbag.open_raw_bag(good) as bag:
+    with access.open_raw_bag(good) as bag:
         messages = list(bag.messages())
     wheel = [k for k, m in enumerate(messages) if m.connection.topic == '/wheel_states']
     m = messages[wheel[5]]
-    messages[wheel[5]] = rawbag.RawMessage(m.connection, m.secs, m.nsecs, bytes(m.data)[:25])
+    messages[wheel[5]] = records.RawMessage(m.connection, m.secs, m.nsecs, bytes(m.data)[:25])
     broken = tmp_path / 'broken.bag'
-    rawbag.write_bag(broken, messages)
+    ros1_bag.write_bag(broken, messages)
     clean, damaged = read_course_bag(good), read_course_bag(broken)
     assert damaged.skipped == {UNDECODABLE: 1}
     assert len(damaged.wheels.stamps) == len(clean.wheels.stamps) - 1

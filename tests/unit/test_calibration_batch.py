@@ -9,11 +9,11 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from project1.bag_io import CourseData, PoseSeries, WheelSeries
-from project1.frames import GroundTruthExtrinsics
-from project1.kinematics import RobotGeometry
-from project1.simulator import SimulationConfig, simulate
-from project1_calibration.batch import (CALIBRATED, NOMINAL, CalibrationError, calibrate,
+from project1.bags.course import CourseData, PoseSeries, WheelSeries
+from project1.core.frames import GroundTruthExtrinsics
+from project1.core.kinematics import RobotGeometry
+from project1.sim.simulator import SimulationConfig, simulate
+from project1_calibration.fit import (CALIBRATED, NOMINAL, CalibrationError, calibrate,
                                         comparison, estimate_encoder_cpr, prepare_course)
 
 TRUE_GEOMETRY = RobotGeometry(wheel_radius=0.0674, wheel_position_x=0.195,

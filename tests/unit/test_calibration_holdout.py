@@ -5,8 +5,8 @@ from dataclasses import replace
 
 import pytest
 
-from project1.simulator import SimulationConfig, simulate
-from project1_calibration.batch import calibrate, prepare_course
+from project1.sim.simulator import SimulationConfig, simulate
+from project1_calibration.fit import calibrate, prepare_course
 from project1_calibration.holdout import course_parts, recording_spread
 
 from test_calibration_batch import TRUE_EXTRINSICS, TRUE_GEOMETRY, course_data

@@ -6,9 +6,9 @@ import os
 import numpy as np
 import pytest
 
-from project1.frames import GroundTruthExtrinsics
-from project1.kinematics import WHEELS, RobotGeometry
-from project1.simulator import SimulationConfig, simulate
+from project1.core.frames import GroundTruthExtrinsics
+from project1.core.kinematics import WHEELS, RobotGeometry
+from project1.sim.simulator import SimulationConfig, simulate
 from project1_calibration.running import MIN_STEPS, Rejection, RunningCalibration, StepUse
 
 GEOMETRY = RobotGeometry(wheel_radius=0.0674, wheel_position_x=0.195, wheel_position_y=0.165,
@@ -163,11 +163,11 @@ def test_invalid_settings(option, value):
         RunningCalibration(min_interval=0.5, max_interval=0.2)
 
 
-# The node's check of ~output at start-up (project1_calibration.node imports rospy, but the
+# The node's check of ~output at start-up (project1_calibration.ros1.node imports rospy, but the
 # check is a plain function of the value).
 
 def test_output_path_that_can_be_written(tmp_path, monkeypatch):
-    from project1_calibration.node import writable_output
+    from project1_calibration.ros1.node import writable_output
     new = tmp_path / 'new.yaml'
     assert writable_output('~output', str(new)) == str(new)
     assert not new.exists()  # checking writes nothing
@@ -180,8 +180,8 @@ def test_output_path_that_can_be_written(tmp_path, monkeypatch):
 
 
 def test_output_path_that_cannot_be_written(tmp_path):
-    from project1.ros_params import ConfigError
-    from project1_calibration.node import writable_output
+    from project1.ros1.ros_params import ConfigError
+    from project1_calibration.ros1.node import writable_output
     missing = str(tmp_path / 'nonexistent_dir' / 'x.yaml')
     for value, message in ((missing, "a file in an existing directory, got '%s'" % missing),
                            (str(tmp_path), "a file path, not a directory, got '%s'" % tmp_path),
@@ -193,8 +193,8 @@ def test_output_path_that_cannot_be_written(tmp_path):
 
 @pytest.mark.skipif(os.geteuid() == 0, reason='root may write into a read-only directory')
 def test_output_in_a_read_only_directory(tmp_path):
-    from project1.ros_params import ConfigError
-    from project1_calibration.node import writable_output
+    from project1.ros1.ros_params import ConfigError
+    from project1_calibration.ros1.node import writable_output
     locked = tmp_path / 'locked'
     locked.mkdir()
     (locked / 'old.yaml').write_text('old estimates\n')

@@ -1,16 +1,16 @@
-"""The odometry node's configuration (project1.config) built from a dict, without a master:
+"""The odometry node's configuration (project1.core.config) built from a dict, without a master:
 every parameter read, checked, and refused in one form naming it."""
 
 import math
 
 import pytest
 
-from project1.config import ConfigError, OdometryNodeConfig, ParamReader, boolean, \
+from project1.core.config import ConfigError, OdometryNodeConfig, ParamReader, boolean, \
     covariance_diagonal, finite_number, joint_names
-from project1.frames import GroundTruthExtrinsics
-from project1.integration import IntegrationMethod
-from project1.kinematics import WHEELS, RobotGeometry
-from project1.odometry import Pose2D, VelocitySource
+from project1.core.frames import GroundTruthExtrinsics
+from project1.core.integration import IntegrationMethod
+from project1.core.kinematics import WHEELS, RobotGeometry
+from project1.core.odometry import Pose2D, VelocitySource
 
 
 def server(values):

@@ -3,10 +3,14 @@ ground truth says so instead of giving other figures without a word."""
 
 import pytest
 
-from project1 import demo_report, offline, rawbag
-from project1.bag_io import write_course_bag
-from project1.config import OdometryNodeConfig
-from project1.simulator import SimulationConfig, simulate
+from project1.tools import demo_report
+
+from project1.offline import bag_odometry
+
+from project1.bags import access, ros1_bag
+from project1.bags.course import write_course_bag
+from project1.core.config import OdometryNodeConfig
+from project1.sim.simulator import SimulationConfig, simulate
 
 
 @pytest.fixture(scope='module')
@@ -16,7 +20,7 @@ def bags(tmp_path_factory):
     played = str(directory / 'played.bag')
     write_course_bag(played, simulate(SimulationConfig(duration=8.0, seed=5)))
     recorded = str(directory / 'recorded.bag')
-    offline.odometry_from_bag(played, recorded, OdometryNodeConfig())
+    bag_odometry.odometry_from_bag(played, recorded, OdometryNodeConfig())
     return played, recorded
 
 
@@ -28,7 +32,7 @@ def report(capsys, *argv):
 def test_a_complete_recording(bags, capsys):
     played, recorded = bags
     lines = report(capsys, played, recorded, '--label', "the node's /odom (nominal, Euler)")
-    with rawbag.open_raw_bag(played) as bag:
+    with access.open_raw_bag(played) as bag:
         wheels = sum(1 for _ in bag.messages(['/wheel_states']))
     assert 'messages in : %d /wheel_states' % wheels in lines
     assert 'odometry: one /odom per input message, none lost' in lines
@@ -38,12 +42,12 @@ def test_a_complete_recording(bags, capsys):
 
 def test_ground_truth_the_recorder_dropped_is_said(bags, capsys, tmp_path):
     played, recorded = bags
-    with rawbag.open_raw_bag(recorded) as bag:
+    with access.open_raw_bag(recorded) as bag:
         messages = list(bag.messages())
     poses = [k for k, m in enumerate(messages) if m.connection.topic == '/robot/pose']
     dropped = set(poses[100:130])
     thinner = str(tmp_path / 'thinner.bag')
-    rawbag.write_bag(thinner, [m for k, m in enumerate(messages) if k not in dropped])
+    ros1_bag.write_bag(thinner, [m for k, m in enumerate(messages) if k not in dropped])
     lines = report(capsys, played, thinner)
     assert ("note: the recording has %d of the bag's %d /robot/pose messages (rosbag record "
             "dropped 30): the errors below are over those it kept"

@@ -1,5 +1,5 @@
-"""The evaluate command (project1.evaluate_bag), its plots (project1.plotting), and the
-relative errors and TUM export of project1.evaluation.
+"""The evaluate command (project1.evaluation.bag_evaluation), its plots (project1.evaluation.plotting), and the
+relative errors and TUM export of project1.evaluation.metrics.
 
 The TUM files are checked against the bag's own ground-truth messages, and the ATE they
 imply (computed here with numpy, the way evo_ape computes its translation APE) against the
@@ -21,16 +21,20 @@ import pytest
 import rosbag
 from geometry_msgs.msg import PoseStamped
 
-from project1 import evaluate_bag, offline, plotting
-from project1.bag_io import write_course_bag
-from project1.config import OdometryNodeConfig
-from project1.evaluation import Evaluation, relative_error
-from project1.frames import GroundTruthExtrinsics, compose
-from project1.integration import IntegrationMethod
-from project1.kinematics import RobotGeometry
-from project1.odometry import Pose2D, VelocitySource
-from project1.params_file import write_params_file
-from project1.simulator import SimulationConfig, simulate
+from project1.evaluation import bag_evaluation
+
+from project1.offline import bag_odometry
+
+from project1.evaluation import plotting
+from project1.bags.course import write_course_bag
+from project1.core.config import OdometryNodeConfig
+from project1.evaluation.metrics import Evaluation, relative_error
+from project1.core.frames import GroundTruthExtrinsics, compose
+from project1.core.integration import IntegrationMethod
+from project1.core.kinematics import RobotGeometry
+from project1.core.odometry import Pose2D, VelocitySource
+from project1.core.params_file import write_params_file
+from project1.sim.simulator import SimulationConfig, simulate
 
 TRUE_GEOMETRY = RobotGeometry(wheel_radius=0.0735, encoder_cpr=39.0)
 TRUE_EXTRINSICS = GroundTruthExtrinsics(marker_x=0.05, marker_y=-0.02, yaw_offset=0.03,
@@ -48,12 +52,12 @@ def bags(tmp_path_factory):
     write_course_bag(in_bag, recording)
     params = str(directory / 'true.yaml')
     write_params_file(params, TRUE_GEOMETRY, TRUE_EXTRINSICS)
-    offline.odometry_from_bag(in_bag, out_bag, OdometryNodeConfig(geometry=TRUE_GEOMETRY))
+    bag_odometry.odometry_from_bag(in_bag, out_bag, OdometryNodeConfig(geometry=TRUE_GEOMETRY))
     return {'in': in_bag, 'out': out_bag, 'params': params}
 
 
 def run_evaluate(arguments, capsys):
-    evaluate_bag.main(arguments)
+    bag_evaluation.main(arguments)
     return capsys.readouterr().out
 
 
@@ -128,9 +132,9 @@ def test_agrees_with_evo_ape(bags, tmp_path):
         print('SKIPPED: evo_ape not installed (pip install evo into a Python other than '
               "the system's, or set EVO_APE): the TUM files' ATE was checked with numpy only")
         pytest.skip('evo_ape not installed; set EVO_APE or put evo_ape on PATH')
-    result = evaluate_bag.evaluate_bag(bags['out'], extrinsics=TRUE_EXTRINSICS)
-    paths = evaluate_bag.output_paths(str(tmp_path), bags['out'])
-    evaluate_bag.write_tum_files(paths, result.evaluation)
+    result = bag_evaluation.evaluate_bag(bags['out'], extrinsics=TRUE_EXTRINSICS)
+    paths = bag_evaluation.output_paths(str(tmp_path), bags['out'])
+    bag_evaluation.write_tum_files(paths, result.evaluation)
     run = subprocess.run([EVO_APE, 'tum', paths['groundtruth'], paths['odometry']],
                          capture_output=True, text=True, env=dict(os.environ, MPLBACKEND='Agg'))
     assert run.returncode == 0, run.stderr
@@ -144,8 +148,8 @@ def test_agrees_with_evo_ape(bags, tmp_path):
 
 def test_odometry_computed_from_the_input_bag_equals_the_output_bags(bags, tmp_path):
     odometry = OdometryNodeConfig(geometry=TRUE_GEOMETRY)
-    from_in = evaluate_bag.evaluate_bag(bags['in'], odometry, TRUE_EXTRINSICS)
-    from_out = evaluate_bag.evaluate_bag(bags['out'], extrinsics=TRUE_EXTRINSICS)
+    from_in = bag_evaluation.evaluate_bag(bags['in'], odometry, TRUE_EXTRINSICS)
+    from_out = bag_evaluation.evaluate_bag(bags['out'], extrinsics=TRUE_EXTRINSICS)
     assert from_in.source.startswith('/wheel_states integrated')
     assert from_out.source.startswith('/odom of the bag')
     assert from_in.evaluation.summary() == pytest.approx(from_out.evaluation.summary(),
@@ -163,7 +167,7 @@ def test_recompute_uses_the_given_parameters_beside_the_nominal(bags, capsys, tm
     assert rmse['nominal, Euler'] == table_value(nominal, 'ATE position RMSE (m)')
     # the params column is the bag's /odom (made with the true parameters) through the true
     # extrinsics; the nominal one has none
-    recorded = evaluate_bag.evaluate_bag(bags['out'], extrinsics=TRUE_EXTRINSICS)
+    recorded = bag_evaluation.evaluate_bag(bags['out'], extrinsics=TRUE_EXTRINSICS)
     assert rmse['true.yaml, Euler'] == pytest.approx(recorded.evaluation.rmse, abs=5e-5)
     # nominal r and N are off by 5 % and 7 %: centimetres of error, against millimetres
     assert rmse['nominal, Euler'] > 5 * rmse['true.yaml, Euler']
@@ -203,7 +207,7 @@ def test_options_of_a_computation_are_refused_on_a_recorded_odom(bags, tmp_path,
                                                                  options):
     options = [bags['params'] if option == 'PARAMS' else option for option in options]
     with pytest.raises(SystemExit) as exit_info:
-        evaluate_bag.main([bags['out'], '-d', str(tmp_path)] + options)
+        bag_evaluation.main([bags['out'], '-d', str(tmp_path)] + options)
     err = capsys.readouterr().err
     assert exit_info.value.code == 2 and len(err.strip().splitlines()) == 1, err
     assert err.startswith('evaluate: error: %s has /odom, which is evaluated as recorded: '
@@ -217,14 +221,14 @@ def test_options_of_a_computation_are_refused_on_a_recorded_odom(bags, tmp_path,
 def test_initial_pose_is_refused_because_the_alignment_takes_it_away(bags, tmp_path, capsys):
     for bag in (bags['in'], bags['out']):
         with pytest.raises(SystemExit) as exit_info:
-            evaluate_bag.main([bag, '--initial-pose', '1', '2', '0.5', '-d', str(tmp_path)])
+            bag_evaluation.main([bag, '--initial-pose', '1', '2', '0.5', '-d', str(tmp_path)])
         err = capsys.readouterr().err
         assert exit_info.value.code == 2 and len(err.strip().splitlines()) == 1, err
         assert 'aligned to the first ground-truth pose' in err
     # what the refusal says: a start pose changes no figure
     moved = OdometryNodeConfig(geometry=TRUE_GEOMETRY, initial_pose=Pose2D(1.0, 2.0, 0.5))
     at_zero = OdometryNodeConfig(geometry=TRUE_GEOMETRY)
-    results = [evaluate_bag.evaluate_bag(bags['in'], config, TRUE_EXTRINSICS)
+    results = [bag_evaluation.evaluate_bag(bags['in'], config, TRUE_EXTRINSICS)
                for config in (moved, at_zero)]
     assert results[0].evaluation.summary() == pytest.approx(results[1].evaluation.summary(),
                                                             abs=1e-9)
@@ -238,14 +242,14 @@ def test_methods_and_velocity_source_are_each_computed(bags, tmp_path, capsys):
     assert list(rmse) == ['nominal, Euler', 'nominal, Exact', 'true.yaml, Euler',
                           'true.yaml, Exact']
     assert output.count('velocities from rpm') == 4
-    ticks = evaluate_bag.evaluate_bag(bags['in'], OdometryNodeConfig(geometry=TRUE_GEOMETRY),
+    ticks = bag_evaluation.evaluate_bag(bags['in'], OdometryNodeConfig(geometry=TRUE_GEOMETRY),
                                       TRUE_EXTRINSICS)
     assert abs(rmse['true.yaml, Euler'] - ticks.evaluation.rmse) > 1e-4  # rpm is not ticks
     for method in (IntegrationMethod.EULER, IntegrationMethod.EXACT):
         config = OdometryNodeConfig(geometry=TRUE_GEOMETRY, method=method,
                                     velocity_source=VelocitySource.RPM)
-        expected = evaluate_bag.evaluate_bag(bags['in'], config, TRUE_EXTRINSICS)
-        label = 'true.yaml, %s' % evaluate_bag.METHOD_NAMES[method]
+        expected = bag_evaluation.evaluate_bag(bags['in'], config, TRUE_EXTRINSICS)
+        label = 'true.yaml, %s' % bag_evaluation.METHOD_NAMES[method]
         assert rmse[label] == pytest.approx(expected.evaluation.rmse, abs=5e-5)
         # one TUM file per method; its ATE is the column's
         tum = load_tum(tmp_path / ('in_odometry_%s.tum' % method.name.lower()))
@@ -257,8 +261,8 @@ def test_methods_and_velocity_source_are_each_computed(bags, tmp_path, capsys):
 
 def test_plots_are_written_and_name_what_they_show(bags, tmp_path, capsys, monkeypatch):
     shown = []
-    write_plots = evaluate_bag.write_plots
-    monkeypatch.setattr(evaluate_bag, 'write_plots', lambda paths, evaluations, *args: (
+    write_plots = bag_evaluation.write_plots
+    monkeypatch.setattr(bag_evaluation, 'write_plots', lambda paths, evaluations, *args: (
         shown.append(list(evaluations)) or write_plots(paths, evaluations, *args)))
     output = run_evaluate([bags['in'], '--params', bags['params'], '--method', 'rk',
                            '-d', str(tmp_path)], capsys)
@@ -392,7 +396,7 @@ def test_bad_input_one_line_error_and_exit_2(bags, tmp_path, capsys):
     ]
     for arguments, reason in cases:
         with pytest.raises(SystemExit) as exit_info:
-            evaluate_bag.main(arguments + ['-d', str(tmp_path / 'out')])
+            bag_evaluation.main(arguments + ['-d', str(tmp_path / 'out')])
         err = capsys.readouterr().err
         assert exit_info.value.code == 2, arguments
         errors = [line for line in err.splitlines() if line.startswith('evaluate')]

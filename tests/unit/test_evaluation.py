@@ -1,4 +1,4 @@
-"""project1.evaluation: vectorised odometry against WheelOdometry, and the errors against
+"""project1.evaluation.metrics: vectorised odometry against WheelOdometry, and the errors against
 ground truth on cases whose errors are known in closed form."""
 
 import math
@@ -7,15 +7,15 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from project1.evaluation import (HELD_POSE, OUTSIDE_SPAN, REPEATED_STAMP, EvaluationError,
+from project1.evaluation.metrics import (HELD_POSE, OUTSIDE_SPAN, REPEATED_STAMP, EvaluationError,
                                  GroundTruthSamples, Trajectory, WheelSteps, evaluate,
                                  ground_truth_samples, increasing_stamps, odometry_trajectory,
                                  travelled_distance)
-from project1.frames import GroundTruthExtrinsics
-from project1.integration import STEPS, IntegrationMethod, integrate_twists
-from project1.kinematics import WHEELS, MecanumKinematics, RobotGeometry
-from project1.odometry import Event, WheelOdometry
-from project1.simulator import SimulationConfig, simulate
+from project1.core.frames import GroundTruthExtrinsics
+from project1.core.integration import STEPS, IntegrationMethod, integrate_twists
+from project1.core.kinematics import WHEELS, MecanumKinematics, RobotGeometry
+from project1.core.odometry import Event, WheelOdometry
+from project1.sim.simulator import SimulationConfig, simulate
 
 GEOMETRY = RobotGeometry(wheel_radius=0.0674, wheel_position_x=0.195, wheel_position_y=0.165,
                          encoder_cpr=37.5)

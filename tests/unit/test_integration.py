@@ -1,11 +1,11 @@
-"""project1.integration against the analytic pose of constant-twist motion."""
+"""project1.core.integration against the analytic pose of constant-twist motion."""
 
 import math
 
 import pytest
 from hypothesis import given, strategies as st
 
-from project1.integration import (STEPS, IntegrationMethod, euler_step, exact_step,
+from project1.core.integration import (STEPS, IntegrationMethod, euler_step, exact_step,
                                   runge_kutta_step, wrap_angle)
 
 START = (0.3, -0.2, 0.7)

@@ -1,4 +1,4 @@
-"""project1.kinematics against hand-computed cases (docs/robot_and_data.md, Kinematics) and
+"""project1.core.kinematics against hand-computed cases (docs/robot_and_data.md, Kinematics) and
 as exact inverses."""
 
 import math
@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from hypothesis import given, strategies as st
 
-from project1.kinematics import WHEELS, MecanumKinematics, RobotGeometry
+from project1.core.kinematics import WHEELS, MecanumKinematics, RobotGeometry
 
 NOMINAL = MecanumKinematics()  # r = 0.07, l + w = 0.369, N = 42, T = 5
 

@@ -1,12 +1,12 @@
-"""project1.odometry.WheelOdometry: the per-message state machine of the odometry node."""
+"""project1.core.odometry.WheelOdometry: the per-message state machine of the odometry node."""
 
 import math
 
 import pytest
 
-from project1.integration import IntegrationMethod, euler_step, runge_kutta_step
-from project1.kinematics import WHEELS, MecanumKinematics, RobotGeometry
-from project1.odometry import (Event, OdometryUpdate, Pose2D, Skip, VelocitySource,
+from project1.core.integration import IntegrationMethod, euler_step, runge_kutta_step
+from project1.core.kinematics import WHEELS, MecanumKinematics, RobotGeometry
+from project1.core.odometry import (Event, OdometryUpdate, Pose2D, Skip, VelocitySource,
                                WheelOdometry, WheelReader)
 
 T0 = 1649348542.0

@@ -9,15 +9,15 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from project1.config import ConfigError, OdometryNodeConfig
-from project1.frames import GroundTruthExtrinsics
-from project1.kinematics import WHEELS, RobotGeometry
-from project1.odometry_noise import AMCL_UPDATE_MIN_A, AMCL_UPDATE_MIN_D, OdometryNoise, \
+from project1.core.config import ConfigError, OdometryNodeConfig
+from project1.core.frames import GroundTruthExtrinsics
+from project1.core.kinematics import WHEELS, RobotGeometry
+from project1.core.odometry_noise import AMCL_UPDATE_MIN_A, AMCL_UPDATE_MIN_D, OdometryNoise, \
     PoseCovariance, amcl_update_sigmas
-from project1.params_file import ParamsFileError, load_noise_model, load_params_file, \
+from project1.core.params_file import ParamsFileError, load_noise_model, load_params_file, \
     write_params_file
-from project1.simulator import SimulationConfig, simulate
-from project1_calibration.batch import prepare_course
+from project1.sim.simulator import SimulationConfig, simulate
+from project1_calibration.fit import prepare_course
 from project1_calibration.holdout import jackknife_sigma
 from project1_calibration.noise import AmclUpdates, amcl_updates, endpoint_yaw_variance, \
     fit_noise, DEFAULT_NOISE
@@ -118,7 +118,7 @@ def run(pipeline, count=100, start=10 ** 9):
 
 
 def test_pose_covariance_grows_and_set_pose_and_time_jumps_reset_it():
-    from project1.pipeline import OdometryPipeline
+    from project1.core.pipeline import OdometryPipeline
     pipeline = OdometryPipeline(OdometryNodeConfig(noise=SLIP,
                                                    initial_pose_covariance=(1e-4, 2e-4, 3e-4)))
     outputs = run(pipeline)
@@ -139,14 +139,14 @@ def test_pose_covariance_grows_and_set_pose_and_time_jumps_reset_it():
 
 
 def test_without_a_noise_model_the_outputs_carry_no_covariance():
-    from project1.pipeline import OdometryPipeline
+    from project1.core.pipeline import OdometryPipeline
     assert all(o.covariance is None for o in run(OdometryPipeline(OdometryNodeConfig())))
 
 
 def test_offline_bytes_equal_the_nodes_messages_with_a_noise_model():
-    from project1.odometry_messages import OdometryMessages
-    from project1.pipeline import OdometryPipeline
-    from project1.wire import OutputWriter
+    from project1.ros1.odometry_messages import OdometryMessages
+    from project1.core.pipeline import OdometryPipeline
+    from project1.bags.wire import OutputWriter
     config = OdometryNodeConfig(noise=SLIP)
     wire = OutputWriter('odom', 'base_link', config.pose_covariance_diagonal,
                         config.twist_covariance_diagonal)

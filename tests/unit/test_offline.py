@@ -1,8 +1,8 @@
-"""odometry_from_bag (project1.offline) and its bag I/O (project1.rawbag).
+"""odometry_from_bag (project1.bag_odometry.bag_odometry) and its bag I/O (project1.bags.ros1_bag).
 
 The outputs are checked against independent computations: the original node's final poses
 on the course bags (docs/robot_and_data.md, Final poses on the course bags), the vectorised
-integration of project1.evaluation (another code path), the inverse kinematics written out
+integration of project1.evaluation.metrics (another code path), the inverse kinematics written out
 here; the bag files against rosbag's own reader and `rosbag reindex`. Bad input gives one
 line on stderr and exit status 2.
 """
@@ -25,15 +25,17 @@ from tf2_msgs.msg import TFMessage
 
 from conftest import command_stderr, course_bag
 from testsupport.course_bags import REPO_ROOT
-from project1 import offline, rawbag
-from project1.bag_io import CourseBagError, write_course_bag
-from project1.evaluation import odometry_trajectory
-from project1.frames import GroundTruthExtrinsics
-from project1.integration import IntegrationMethod
-from project1.kinematics import WHEELS, MecanumKinematics, RobotGeometry
-from project1.config import OdometryNodeConfig
-from project1.params_file import write_params_file
-from project1.simulator import SimulationConfig, simulate
+from project1.offline import bag_odometry
+from project1.bags import access, records, ros1_bag
+from project1.bags.course import write_course_bag
+from project1.bags.records import CourseBagError
+from project1.evaluation.metrics import odometry_trajectory
+from project1.core.frames import GroundTruthExtrinsics
+from project1.core.integration import IntegrationMethod
+from project1.core.kinematics import WHEELS, RobotGeometry
+from project1.core.config import OdometryNodeConfig
+from project1.core.params_file import write_params_file
+from project1.sim.simulator import SimulationConfig, simulate
 
 T0 = 1649348542.0
 TRUE_GEOMETRY = RobotGeometry(wheel_radius=0.0745, wheel_position_x=0.21,
@@ -79,7 +81,7 @@ def messages_by_topic(path, topics):
 def run_offline(sim_bag, tmp_path, method=IntegrationMethod.EULER, name='out.bag'):
     out = str(tmp_path / name)
     config = OdometryNodeConfig(geometry=TRUE_GEOMETRY, method=method)
-    summary = offline.odometry_from_bag(sim_bag, out, config)
+    summary = bag_odometry.odometry_from_bag(sim_bag, out, config)
     return out, summary
 
 
@@ -105,7 +107,7 @@ def write_mixed_bag(path, compression='none', chunk_threshold=2000):
 def test_read_bag_equals_rosbags_reader(tmp_path, compression):
     path = tmp_path / 'mixed.bag'
     write_mixed_bag(path, compression)
-    connections, messages = rawbag.read_bag(str(path))
+    connections, messages = access.read_bag(str(path))
     expected = rosbag_messages(path)
     assert [(m.connection.topic, bytes(m.data), genpy.Time(m.secs, m.nsecs)) for m in messages] \
         == [(topic, data, t) for topic, data, t, _ in expected]
@@ -118,9 +120,9 @@ def test_read_bag_equals_rosbags_reader(tmp_path, compression):
 def test_written_bag_reads_back_and_reindexes_to_the_same_bytes(tmp_path):
     source = tmp_path / 'mixed.bag'
     write_mixed_bag(source)
-    _, messages = rawbag.read_bag(str(source))
+    _, messages = access.read_bag(str(source))
     out = tmp_path / 'copy.bag'
-    rawbag.write_bag(str(out), messages, chunk_threshold=1500)
+    ros1_bag.write_bag(str(out), messages, chunk_threshold=1500)
     assert rosbag_messages(out) == rosbag_messages(source)
     with rosbag.Bag(str(out)) as bag:
         assert bag.get_message_count() == 60 and len(bag._chunks) > 3
@@ -142,7 +144,7 @@ def test_unreadable_bags_are_course_bag_errors(tmp_path):
                          (tmp_path / 'absent.bag', 'No such file'),
                          (tmp_path, 'a directory without metadata.yaml')):  # not a rosbag2
         with pytest.raises(CourseBagError, match=reason):
-            rawbag.read_bag(str(path))
+            access.read_bag(str(path))
 
 
 # --- odometry_from_bag ------------------------------------------------------------------------
@@ -237,8 +239,8 @@ def test_other_tf_publishers_are_kept(sim_bag, tmp_path):
 def test_course_bags_final_pose_is_the_original_nodes(bag, method, tmp_path):
     path = str(course_bag(bag))
     out = str(tmp_path / 'out.bag')
-    odometry, _ = offline.odometry_for(None, IntegrationMethod.parse(method))
-    summary = offline.odometry_from_bag(path, out, odometry)
+    odometry, _ = bag_odometry.odometry_for(None, IntegrationMethod.parse(method))
+    summary = bag_odometry.odometry_from_bag(path, out, odometry)
     np.testing.assert_allclose(summary.final_pose, ORIGINAL_FINAL_POSES[bag, method],
                                atol=1e-9)
     last, _ = messages_by_topic(out, ['/odom'])['/odom'][-1]
@@ -249,7 +251,7 @@ def test_params_file_and_initial_pose_are_used(sim_bag, tmp_path, recording):
     params = tmp_path / 'true.yaml'
     write_params_file(params, TRUE_GEOMETRY, GroundTruthExtrinsics())
     out = tmp_path / 'out.bag'
-    offline.main([sim_bag, '--output', str(out), '--params', str(params), '--method', 'rk',
+    bag_odometry.main([sim_bag, '--output', str(out), '--params', str(params), '--method', 'rk',
                   '--initial-pose', '1', '2', '0.5'])
     first, _ = messages_by_topic(out, ['/odom'])['/odom'][0]
     assert (first.pose.pose.position.x, first.pose.pose.position.y) == (1.0, 2.0)
@@ -269,9 +271,9 @@ def test_progress_is_reported(sim_bag, tmp_path):
 
     def progress(label):
         return lambda done, total: calls.setdefault(label, []).append((done, total))
-    odometry, _ = offline.odometry_for()
+    odometry, _ = bag_odometry.odometry_for()
     out = str(tmp_path / 'out.bag')
-    offline.odometry_from_bag(sim_bag, out, odometry, progress=progress)
+    bag_odometry.odometry_from_bag(sim_bag, out, odometry, progress=progress)
     # one pass, streamed: the bytes of the input read so far
     assert set(calls) == {'odometry %s' % sim_bag}
     size = os.path.getsize(sim_bag)
@@ -322,7 +324,7 @@ def test_bad_input_one_line_error_and_exit_2(tmp_path, sim_bag, capsys):
     for arguments, reason in bad_inputs(tmp_path, sim_bag):
         out = tmp_path / 'out.bag'
         with pytest.raises(SystemExit) as exit_info:
-            offline.main(arguments + ['--output', str(out)])
+            bag_odometry.main(arguments + ['--output', str(out)])
         err = capsys.readouterr().err
         assert exit_info.value.code == 2, arguments
         # the error is the last line, the only one from the command itself (progress lines
@@ -352,28 +354,28 @@ def test_command_line_script_without_traceback(tmp_path, sim_bag):
 
 
 def test_output_may_not_overwrite_input(sim_bag):
-    odometry, _ = offline.odometry_for()
+    odometry, _ = bag_odometry.odometry_for()
     with pytest.raises(CourseBagError, match='overwrite the input'):
-        offline.odometry_from_bag(sim_bag, sim_bag, odometry)
+        bag_odometry.odometry_from_bag(sim_bag, sim_bag, odometry)
 
 
 def test_a_wheel_message_that_does_not_decode_is_skipped_as_the_node_skips_it(sim_bag,
                                                                               tmp_path):
     """Counted, not fatal: the outputs are those of the bag without that message."""
-    with rawbag.open_raw_bag(sim_bag) as bag:
+    with access.open_raw_bag(sim_bag) as bag:
         messages = list(bag.messages())
     wheel = [k for k, m in enumerate(messages) if m.connection.topic == '/wheel_states']
     broken_index = wheel[len(wheel) // 2]
     broken = list(messages)
     m = broken[broken_index]
-    broken[broken_index] = rawbag.RawMessage(m.connection, m.secs, m.nsecs, bytes(m.data)[:30])
+    broken[broken_index] = records.RawMessage(m.connection, m.secs, m.nsecs, bytes(m.data)[:30])
     without = messages[:broken_index] + messages[broken_index + 1:]
     paths = {}
     for name, content in (('broken', broken), ('without', without)):
         paths[name] = str(tmp_path / (name + '.bag'))
-        rawbag.write_bag(paths[name], content)
+        ros1_bag.write_bag(paths[name], content)
     config = OdometryNodeConfig(geometry=TRUE_GEOMETRY)
-    summaries = {name: offline.odometry_from_bag(path, str(tmp_path / (name + '_out.bag')),
+    summaries = {name: bag_odometry.odometry_from_bag(path, str(tmp_path / (name + '_out.bag')),
                                                  config) for name, path in paths.items()}
     assert summaries['broken'].malformed == 1 and summaries['without'].malformed == 0
     assert summaries['broken'].written == summaries['without'].written

@@ -1,16 +1,17 @@
-"""project1.pipeline.OdometryPipeline: every rule of the odometry node between its inputs and
+"""project1.core.pipeline.OdometryPipeline: every rule of the odometry node between its inputs and
 its outputs, without ROS (the rostests check the same rules through the real node)."""
 
 import math
 
 import pytest
 
-from project1.config import OdometryNodeConfig
-from project1.frames import GroundTruthExtrinsics, compose, inverse
-from project1.integration import IntegrationMethod, euler_step
-from project1.kinematics import WHEELS, RobotGeometry
-from project1.odometry import Event, Pose2D, Skip
-from project1.pipeline import SET_POSE_AFTER_NS, OdometryPipeline, RateLimitedWarnings, seconds
+from project1.core.config import OdometryNodeConfig
+from project1.core.frames import GroundTruthExtrinsics, compose, inverse
+from project1.core.integration import IntegrationMethod, euler_step
+from project1.core.kinematics import WHEELS, RobotGeometry
+from project1.core.odometry import Event, Pose2D, Skip
+from project1.core.pipeline import SET_POSE_AFTER_NS, OdometryPipeline, RateLimitedWarnings
+from project1.core.stamps import seconds
 
 S = 1000000000       # ns per s
 T0 = 1649348542 * S  # a stamp of the course bags' day

@@ -1,4 +1,4 @@
-"""project1.rawbag: the streaming reader and writer, against rosbag's own reader, `rosbag
+"""project1.bags.ros1_bag: the streaming reader and writer, against rosbag's own reader, `rosbag
 info` and `rosbag reindex`, on bags whose chunks overlap in time and on the course bags.
 
 The expected order is computed here, independently: the messages as written, sorted by
@@ -16,8 +16,10 @@ import rosbag
 from std_msgs.msg import String
 
 from conftest import course_bag
-from project1 import rawbag
-from project1.rawbag import BagWriter, Connection, CourseBagError, RawMessage, open_raw_bag
+from project1.bags import access, ros1_bag
+from project1.bags.ros1_bag import BagWriter
+from project1.bags.access import open_raw_bag
+from project1.bags.records import Connection, CourseBagError, RawMessage
 
 
 def string_connection(topic, callerid='/writer'):
@@ -65,7 +67,7 @@ def overlapping(tmp_path_factory):
 def test_overlapping_chunks_read_back_in_bag_time_order(overlapping):
     path, messages = overlapping
     with open_raw_bag(path) as bag:
-        assert isinstance(bag, rawbag.RawBagReader) and len(bag._chunks) > 30
+        assert isinstance(bag, ros1_bag.RawBagReader) and len(bag._chunks) > 30
         assert bag.message_count() == len(messages)
         assert [key(m) for m in bag.messages()] == [key(m) for m in in_bag_time_order(messages)]
         # by topic: the same order, the other topic's messages left out
@@ -107,7 +109,7 @@ def test_written_in_time_order_it_is_what_rosbag_reindex_makes(tmp_path):
     """In time order the writer's index records are byte for byte rosbag's."""
     messages = in_bag_time_order(shuffled_messages(500, seed=3))
     path = tmp_path / 'ordered.bag'
-    rawbag.write_bag(str(path), messages, chunk_threshold=2000)
+    ros1_bag.write_bag(str(path), messages, chunk_threshold=2000)
     reindexed = tmp_path / 'reindexed.bag'
     reindexed.write_bytes(path.read_bytes())
     subprocess.run(['rosbag', 'reindex', '-q', str(reindexed)], check=True,
@@ -120,10 +122,10 @@ def test_chunks_without_the_wanted_topics_are_not_read(tmp_path, monkeypatch):
     first = [RawMessage(a, 100 + k, 0, serialised('a%d' % k)) for k in range(200)]
     then = [RawMessage(b, 400 + k, 0, serialised('b%d' % k)) for k in range(200)]
     path = tmp_path / 'halves.bag'
-    rawbag.write_bag(str(path), first + then, chunk_threshold=1000)
+    ros1_bag.write_bag(str(path), first + then, chunk_threshold=1000)
     loaded = []
-    load = rawbag.RawBagReader._load
-    monkeypatch.setattr(rawbag.RawBagReader, '_load',
+    load = ros1_bag.RawBagReader._load
+    monkeypatch.setattr(ros1_bag.RawBagReader, '_load',
                         lambda self, chunk, wanted: loaded.append(chunk) or
                         load(self, chunk, wanted))
     with open_raw_bag(path) as bag:
@@ -148,7 +150,7 @@ def test_memory_holds_a_chunk_not_the_file(tmp_path):
         _, streaming = tracemalloc.get_traced_memory()
         tracemalloc.stop()  # and start again: a new peak
         tracemalloc.start()
-        _, everything = rawbag.read_bag(str(path))
+        _, everything = access.read_bag(str(path))
         _, whole = tracemalloc.get_traced_memory()
     finally:
         tracemalloc.stop()
@@ -179,7 +181,7 @@ def test_compressed_bags_go_through_rosbag(tmp_path):
                       genpy.Time(message.secs, message.nsecs))
     calls = []
     with open_raw_bag(path) as bag:
-        assert isinstance(bag, rawbag.RosbagReader)
+        assert isinstance(bag, ros1_bag.RosbagReader)
         assert bag.topic_types() == {'/a': 'std_msgs/String', '/b': 'std_msgs/String'}
         got = list(bag.messages(progress=lambda done, total: calls.append((done, total))))
         assert len(bag.connections) == 2
@@ -219,5 +221,5 @@ def test_course_bags_read_as_rosbag_reads_them(name):
                     for topic, raw, t in bag.read_messages(raw=True)]
     for rosbag_api in (False, True):
         with open_raw_bag(path, rosbag_api) as bag:
-            assert isinstance(bag, rawbag.RosbagReader) == rosbag_api
+            assert isinstance(bag, ros1_bag.RosbagReader) == rosbag_api
             assert [key(m) for m in bag.messages()] == expected

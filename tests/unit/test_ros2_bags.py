@@ -1,4 +1,4 @@
-"""ROS 2 bags (rosbag2, project1.ros2bag) in calibrate, evaluate, odometry_from_bag and
+"""ROS 2 bags (rosbag2, project1.bags.ros2_bag) in calibrate, evaluate, odometry_from_bag and
 simulate_bag: the same results as the same data in ROS 1 form.
 
 The ROS 2 forms of a simulated recording are the project's own (simulate_bag --format ros2,
@@ -31,17 +31,19 @@ from tf2_msgs.msg import TFMessage
 from conftest import course_bag, run_main, split_progress
 from testsupport.course_bags import REPO_ROOT
 from testsupport.rosbags_support import RosbagsMissing, require_rosbags
-from project1 import evaluate_bag, offline, simulator
-from project1.bag_io import read_course_bag, write_course_bag, write_course_rosbag2
-from project1.config import OdometryNodeConfig
-from project1.frames import GroundTruthExtrinsics
-from project1.integration import IntegrationMethod
-from project1.kinematics import RobotGeometry
-from project1.params_file import load_params_file, write_params_file
-from project1.rawbag import Connection, RawMessage
-from project1.simulator import SimulationConfig, simulate
-from project1_calibration.batch import calibrate, prepare_course
-from project1_calibration.cli import calibrate_main
+from project1.evaluation import bag_evaluation
+from project1.offline import bag_odometry
+from project1.sim import simulator
+from project1.bags.course import read_course_bag, write_course_bag, write_course_rosbag2
+from project1.core.config import OdometryNodeConfig
+from project1.core.frames import GroundTruthExtrinsics
+from project1.core.integration import IntegrationMethod
+from project1.core.kinematics import RobotGeometry
+from project1.core.params_file import load_params_file, write_params_file
+from project1.bags.records import Connection, RawMessage
+from project1.sim.simulator import SimulationConfig, simulate
+from project1_calibration.fit import calibrate, prepare_course
+from project1_calibration.tools.calibrate import calibrate_main
 
 TRUE_GEOMETRY = RobotGeometry(wheel_radius=0.0728, wheel_position_x=0.205,
                               wheel_position_y=0.162, encoder_cpr=38.6)
@@ -99,8 +101,8 @@ def recompressed_mcap(source, target, compression):
 
 
 def write_rosbag2(path, messages, storage='mcap'):
-    """A ROS 2 bag of genpy messages [(topic, msg, time ns)] through project1.ros2bag."""
-    from project1.ros2bag import Rosbag2Writer
+    """A ROS 2 bag of genpy messages [(topic, msg, time ns)] through project1.bags.ros2_bag."""
+    from project1.bags.ros2_bag import Rosbag2Writer
     connections = {}
 
     def raw():
@@ -252,7 +254,7 @@ def test_every_evaluate_figure_and_tum_file_equals_the_ros1_ones(bags, tmp_path,
              'converted mcap, zstd chunks': 'converted_mcap_zstd_chunks'}
     for k, (name, stem) in enumerate(stems.items()):
         out_dir = tmp_path / ('evaluation%d' % k)
-        status, report, err = run(evaluate_bag.main, [
+        status, report, err = run(bag_evaluation.main, [
             bags[name], '--params', params, '--method', 'euler', '--method', 'rk',
             '--no-plots', '-d', out_dir], capsys)
         assert status == 0, err
@@ -350,7 +352,7 @@ def rosbag2_messages(directory, topics):
 def ros1_outputs(bags, tmp_path_factory):
     out = str(tmp_path_factory.mktemp('out') / 'a_out.bag')
     config = OdometryNodeConfig(geometry=TRUE_GEOMETRY, method=IntegrationMethod.RK)
-    summary = offline.odometry_from_bag(bags['a.bag'], out, config)
+    summary = bag_odometry.odometry_from_bag(bags['a.bag'], out, config)
     return out, summary, ros1_messages(out, OUTPUT_TOPICS)
 
 
@@ -362,7 +364,7 @@ def test_odometry_from_bag_writes_a_rosbag2_with_the_ros1_outputs_content(
     ros1_out, ros1_summary, expected = ros1_outputs
     out = str(tmp_path / 'out')
     config = OdometryNodeConfig(geometry=TRUE_GEOMETRY, method=IntegrationMethod.RK)
-    summary = offline.odometry_from_bag(bags[source], out, config, storage=storage)
+    summary = bag_odometry.odometry_from_bag(bags[source], out, config, storage=storage)
     assert summary.written == ros1_summary.written
     assert summary.final_pose == ros1_summary.final_pose
     assert summary.copied == ros1_summary.copied and summary.replaced == 0
@@ -389,11 +391,11 @@ def test_odometry_from_bag_writes_a_rosbag2_with_the_ros1_outputs_content(
 def test_the_ros2_output_evaluates_like_the_ros1_output(bags, ros1_outputs, tmp_path, capsys):
     ros1_out = ros1_outputs[0]
     out = str(tmp_path / 'out_ros2')
-    offline.odometry_from_bag(bags['a_mcap'], out, OdometryNodeConfig(
+    bag_odometry.odometry_from_bag(bags['a_mcap'], out, OdometryNodeConfig(
         geometry=TRUE_GEOMETRY, method=IntegrationMethod.RK))
     reports = []
     for path in (ros1_out, out):
-        status, report, err = run(evaluate_bag.main, [path, '--no-plots', '-d', tmp_path],
+        status, report, err = run(bag_evaluation.main, [path, '--no-plots', '-d', tmp_path],
                                   capsys)
         assert status == 0, err
         assert '/odom of the bag' in report
@@ -423,7 +425,7 @@ def test_an_input_odometry_transform_is_replaced_other_transforms_stay(bags, tmp
         inputs = [(topic, msg, time.to_nsec()) for topic, msg, time in bag.read_messages()]
     source = write_rosbag2(tmp_path / 'with_tf', sorted(inputs + extra, key=lambda m: m[2]))
     out = str(tmp_path / 'out')
-    summary = offline.odometry_from_bag(source, out, OdometryNodeConfig(geometry=TRUE_GEOMETRY))
+    summary = bag_odometry.odometry_from_bag(source, out, OdometryNodeConfig(geometry=TRUE_GEOMETRY))
     assert summary.replaced == 20
     got, _ = rosbag2_messages(out, ('/tf',))
     frames = [[(t['header']['frame_id'], t['child_frame_id'], t['transform']['translation']['x'])
@@ -438,12 +440,12 @@ def test_an_output_that_exists_is_refused_and_left_alone(bags, tmp_path, capsys)
     existing = tmp_path / 'existing'
     existing.mkdir()
     (existing / 'keep.txt').write_text('mine')
-    status, out, err = run(offline.main, [bags['a_mcap'], '-o', existing], capsys)
+    status, out, err = run(bag_odometry.main, [bags['a_mcap'], '-o', existing], capsys)
     assert status == 2 and len(err) == 1, err
     assert str(existing) in err[0] and 'exists already' in err[0]
     assert os.listdir(str(existing)) == ['keep.txt']
     # a ROS 1 input is written as a ROS 1 bag: --storage is refused, nothing written
-    status, out, err = run(offline.main, [bags['a.bag'], '-o', tmp_path / 'x.bag',
+    status, out, err = run(bag_odometry.main, [bags['a.bag'], '-o', tmp_path / 'x.bag',
                                           '--storage', 'mcap'], capsys)
     assert status == 2 and len(err) == 1 and 'ROS 1 bag' in err[0], err
     assert not os.path.exists(str(tmp_path / 'x.bag'))
@@ -457,7 +459,7 @@ def test_a_failed_run_leaves_no_output_directory(bags, tmp_path, capsys):
         msg.position = [float(k)] * 4
         messages.append(('/wheel_states', msg, 1000000000 + k * 20000000))
     source = write_rosbag2(tmp_path / 'zero_stamps', messages, 'sqlite3')
-    status, out, err = run(offline.main, [source, '-o', tmp_path / 'out'], capsys)
+    status, out, err = run(bag_odometry.main, [source, '-o', tmp_path / 'out'], capsys)
     assert status == 2 and len(err) == 1 and 'no usable /wheel_states' in err[0], err
     assert not os.path.exists(str(tmp_path / 'out'))
 
@@ -585,8 +587,8 @@ def test_bad_input_is_one_line_naming_the_file(bags, tmp_path, capsys, make, mes
                                                commands):
     path = str(make(bags, tmp_path))
     argvs = {'calibrate': (calibrate_main, [path, '-o', tmp_path / 'p.yaml']),
-             'evaluate': (evaluate_bag.main, [path, '--no-plots', '-d', tmp_path / 'ev']),
-             'odometry_from_bag': (offline.main, [path, '-o', tmp_path / 'out'])}
+             'evaluate': (bag_evaluation.main, [path, '--no-plots', '-d', tmp_path / 'ev']),
+             'odometry_from_bag': (bag_odometry.main, [path, '-o', tmp_path / 'out'])}
     for main, argv in (argvs[name] for name in commands):
         status, out, err = run(main, argv, capsys)
         assert status == 2, (main.__module__, out, err)
@@ -603,8 +605,8 @@ def test_without_rosbags_a_ros2_bag_gets_one_line_saying_what_to_install(tmp_pat
     for module in ('rosbags', 'rosbags.rosbag2', 'rosbags.typesys', 'rosbags.interfaces'):
         monkeypatch.setitem(sys.modules, module, None)  # import fails as if not installed
     for main, argv in ((calibrate_main, [bag, '-o', tmp_path / 'p.yaml']),
-                       (evaluate_bag.main, [bag, '--no-plots']),
-                       (offline.main, [bag, '-o', tmp_path / 'out']),
+                       (bag_evaluation.main, [bag, '--no-plots']),
+                       (bag_odometry.main, [bag, '-o', tmp_path / 'out']),
                        (simulator.main, [tmp_path / 'sim', '--format', 'ros2',
                                          '--duration', '4'])):
         status, out, err = run(main, argv, capsys)
@@ -616,14 +618,15 @@ def test_without_rosbags_a_ros2_bag_gets_one_line_saying_what_to_install(tmp_pat
 def test_the_ros1_paths_never_import_rosbags(tmp_path):
     code = '''
 import sys
-from project1 import evaluate_bag, offline
-from project1.bag_io import read_course_bag, write_course_bag
-from project1.config import OdometryNodeConfig
-from project1.simulator import SimulationConfig, simulate
+from project1.evaluation import bag_evaluation
+from project1.offline import bag_odometry
+from project1.bags.course import read_course_bag, write_course_bag
+from project1.core.config import OdometryNodeConfig
+from project1.sim.simulator import SimulationConfig, simulate
 write_course_bag(sys.argv[1], simulate(SimulationConfig(trajectory='rotate', duration=4.0)))
 read_course_bag(sys.argv[1])
-offline.odometry_from_bag(sys.argv[1], sys.argv[2], OdometryNodeConfig())
-evaluate_bag.evaluate_bag(sys.argv[2])
+bag_odometry.odometry_from_bag(sys.argv[1], sys.argv[2], OdometryNodeConfig())
+bag_evaluation.evaluate_bag(sys.argv[2])
 assert not [m for m in sys.modules if m.startswith(('rosbags', 'mcap'))], sorted(sys.modules)
 '''
     result = subprocess.run([sys.executable, '-c', code, str(tmp_path / 'in.bag'),
@@ -647,8 +650,8 @@ def test_a_course_bag_converted_with_rosbags_convert_gives_the_same_results(
         assert estimates[1][name].value == pytest.approx(estimate.value, rel=1e-9,
                                                          abs=1e-15), name
     config = OdometryNodeConfig()
-    offline.odometry_from_bag(bag, str(tmp_path / 'out.bag'), config)
-    offline.odometry_from_bag(converted, str(tmp_path / 'out2'), config)
+    bag_odometry.odometry_from_bag(bag, str(tmp_path / 'out.bag'), config)
+    bag_odometry.odometry_from_bag(converted, str(tmp_path / 'out2'), config)
     outputs, _ = rosbag2_messages(str(tmp_path / 'out2'), OUTPUT_TOPICS)
     assert outputs == ros1_messages(str(tmp_path / 'out.bag'), OUTPUT_TOPICS)
     assert len(outputs['/odom']) == 2871  # every wheel message of bag1

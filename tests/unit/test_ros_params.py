@@ -1,4 +1,4 @@
-"""The nodes' parameters through rospy (project1.ros_params), without a ROS master: rospy's
+"""The nodes' parameters through rospy (project1.ros1.ros_params), without a ROS master: rospy's
 get_param and logfatal are replaced by a dict and a list. The checks themselves are
 tests/unit/test_config.py's."""
 
@@ -6,10 +6,10 @@ import math
 
 import pytest
 
-from project1 import ros_params
-from project1.frames import GroundTruthExtrinsics
-from project1.kinematics import WHEELS, RobotGeometry
-from project1.ros_params import ConfigError, construct_node, number_param, robot_params, \
+from project1.ros1 import ros_params
+from project1.core.frames import GroundTruthExtrinsics
+from project1.core.kinematics import WHEELS, RobotGeometry
+from project1.ros1.ros_params import ConfigError, construct_node, number_param, robot_params, \
     wheel_names_param
 
 
@@ -95,7 +95,7 @@ WHEEL_NAMES_MESSAGE = ('~wheel_names must be four distinct joint names (of front
     ('~wheel_names', ['a', 'b', 'c'], WHEEL_NAMES_MESSAGE % ['a', 'b', 'c']),
 ])
 def test_calibration_node_refuses_bad_parameters(params, name, value, message):
-    from project1_calibration import node
+    from project1_calibration.ros1 import node
     params[name] = value
     with pytest.raises(ConfigError) as error:
         node.CalibrationNode()

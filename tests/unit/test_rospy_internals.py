@@ -1,4 +1,4 @@
-"""project1.rospy_internals: what the node uses of rospy's private API is still there and
+"""project1.ros1.rospy_internals: what the node uses of rospy's private API is still there and
 behaves as the node relies on (this fails when an update of rospy changes it)."""
 
 import io
@@ -12,8 +12,8 @@ import pytest
 import rospy.msg
 from sensor_msgs.msg import JointState
 
-from project1 import rospy_internals
-from project1.rospy_internals import LazyJointState, decode
+from project1.ros1 import rospy_internals
+from project1.ros1.rospy_internals import LazyJointState, decode
 
 
 def test_every_private_name_used_is_there():

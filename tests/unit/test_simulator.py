@@ -1,4 +1,4 @@
-"""project1.simulator: course-format recordings from true parameters, and simulate_bag."""
+"""project1.sim.simulator: course-format recordings from true parameters, and simulate_bag."""
 
 import dataclasses
 import math
@@ -10,13 +10,13 @@ import pytest
 import rosbag
 import yaml
 
-from project1.bag_io import read_course_bag, write_course_bag
-from project1.frames import GroundTruthExtrinsics, compose
-from project1.integration import IntegrationMethod
-from project1.kinematics import WHEELS, MecanumKinematics, RobotGeometry
-from project1.odometry import Event, WheelOdometry
-from project1.params_file import load_params_file, write_params_file
-from project1.simulator import (TRAJECTORIES, Recording, SimulationConfig, main, simulate,
+from project1.bags.course import read_course_bag, write_course_bag
+from project1.core.frames import GroundTruthExtrinsics, compose
+from project1.core.integration import IntegrationMethod
+from project1.core.kinematics import WHEELS, MecanumKinematics, RobotGeometry
+from project1.core.odometry import Event, WheelOdometry
+from project1.core.params_file import load_params_file, write_params_file
+from project1.sim.simulator import (TRAJECTORIES, Recording, SimulationConfig, main, simulate,
                                 true_params_path)
 
 TRUE_GEOMETRY = RobotGeometry(wheel_radius=0.0725, wheel_position_x=0.205,

@@ -1,4 +1,4 @@
-"""project1.socket_writer: one thread sends many sockets' queues, in order, in few sends,
+"""project1.ros1.socket_writer: one thread sends many sockets' queues, in order, in few sends,
 and a socket that takes nothing stalls only itself."""
 
 import socket
@@ -8,7 +8,7 @@ import time
 
 import pytest
 
-from project1.socket_writer import SocketWriter
+from project1.ros1.socket_writer import SocketWriter
 
 pytestmark = pytest.mark.skipif(not hasattr(socket, 'MSG_DONTWAIT'),
                                 reason='no non-blocking sends on this system')

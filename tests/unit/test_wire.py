@@ -1,4 +1,4 @@
-"""project1.wire: the offline tools' own reading of sensor_msgs/JointState and writing of the
+"""project1.bags.wire: the offline tools' own reading of sensor_msgs/JointState and writing of the
 four outputs, byte for byte against genpy's serialisation of the same messages."""
 
 import io
@@ -9,10 +9,10 @@ import genpy
 import pytest
 from sensor_msgs.msg import JointState
 
-from project1.config import OdometryNodeConfig
-from project1.odometry_messages import OdometryMessages, WheelSpeedMessage
-from project1.pipeline import OdometryOutput, OdometryPipeline, WheelSpeedOutput
-from project1.wire import JointStateReader, OutputWriter, WireError
+from project1.core.config import OdometryNodeConfig
+from project1.ros1.odometry_messages import OdometryMessages, WheelSpeedMessage
+from project1.core.pipeline import OdometryOutput, OdometryPipeline, WheelSpeedOutput
+from project1.bags.wire import JointStateReader, OutputWriter, WireError
 
 
 def serialised(msg):
@@ -117,7 +117,7 @@ def test_the_message_type_constants_are_the_installed_classes():
     from geometry_msgs.msg import PoseStamped, TwistStamped
     from nav_msgs.msg import Odometry
     from tf2_msgs.msg import TFMessage
-    from project1 import message_types
+    from project1.bags import message_types
     from project1.msg import WheelSpeed
     for constant, cls in ((message_types.ODOMETRY, Odometry),
                           (message_types.TF_MESSAGE, TFMessage),
@@ -135,7 +135,7 @@ def test_odometry_from_bag_imports_neither_genpy_nor_numpy():
     through it) are not on its path."""
     import subprocess
     import sys
-    code = ('import sys, project1.offline; '
+    code = ('import sys, project1.offline.bag_odometry; '
             'print(sorted(m for m in ("genpy", "numpy", "yaml", "rospy") if m in sys.modules))')
     result = subprocess.run([sys.executable, '-c', code], stdout=subprocess.PIPE, check=True,
                             universal_newlines=True)

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .batch import CalibrationError, calibrate, course_piece
+from project1_calibration.fit import CalibrationError, calibrate, course_piece
 
 SPREAD_PARTS = 2   # calibrate's default: each bag cut into halves
 
@@ -54,7 +54,7 @@ class HeldOut:
 def leave_one_out(courses, parts, progress=None, **calibrate_args):
     """[HeldOut] for every part of every course with ground truth: calibrated on the other
     courses and on the rest of its own (the parts before it and those after it, each a
-    recording of its own). ``progress(done, total)`` (a project1.progress.ProgressLine) as it
+    recording of its own). ``progress(done, total)`` (a project1.tools.progress.ProgressLine) as it
     goes; ``calibrate_args`` go to batch.calibrate. ValueError when a course cannot be cut."""
     courses = [c for c in courses if c.ground_truth is not None]
     pieces = [course_parts(course, parts) for course in courses]

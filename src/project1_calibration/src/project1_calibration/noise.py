@@ -18,7 +18,7 @@ from one 100 Hz sample to the next, so the first figure misses part of it (bag2:
 from consecutive samples, 0.015 rad from the updates, 0.016 rad while the robot stands).
 
 ``fit_noise`` is a maximum-likelihood fit (Fisher scoring) of
-project1.odometry_noise.OdometryNoise to the updates; ``normalised_rms`` and
+project1.core.odometry_noise.OdometryNoise to the updates; ``normalised_rms`` and
 ``ellipse_consistency`` are the checks, on data it was not fitted to (``estimate_noise``).
 """
 
@@ -28,12 +28,12 @@ from dataclasses import dataclass, field, fields, replace
 import numpy as np
 from scipy.optimize import nnls
 
-from project1.evaluation import evaluate, odometry_trajectory
-from project1.integration import IntegrationMethod, wrap_angle
-from project1.odometry_noise import (AMCL_UPDATE_MIN_A, AMCL_UPDATE_MIN_D, OdometryNoise,
+from project1.evaluation.metrics import evaluate, odometry_trajectory
+from project1.core.integration import IntegrationMethod, wrap_angle
+from project1.core.odometry_noise import (AMCL_UPDATE_MIN_A, AMCL_UPDATE_MIN_D, OdometryNoise,
                                      PoseCovariance, amcl_update_sigmas)
 
-from .holdout import course_parts
+from project1_calibration.holdout import course_parts
 
 METHOD = IntegrationMethod.RK
 MAX_UPDATE_GAP = 0.25        # s: an update's end sample at most this long after the trigger
@@ -155,7 +155,7 @@ class AmclUpdates:
 
 def amcl_updates(course, geometry, extrinsics, truth=None, update_min_d=AMCL_UPDATE_MIN_D,
                  update_min_a=AMCL_UPDATE_MIN_A):
-    """AmclUpdates of a Course with ground truth (project1_calibration.batch), the ground
+    """AmclUpdates of a Course with ground truth (project1_calibration.fit), the ground
     truth's share from ``truth`` (a GroundTruthNoise; default: ground_truth_noise of the
     course and these updates)."""
     trajectory = odometry_trajectory(course.stamps, course.ticks, geometry, METHOD)

@@ -26,11 +26,11 @@ import enum
 import math
 from dataclasses import dataclass
 
-from project1.frames import GroundTruthExtrinsics
-from project1.integration import wrap_angle
-from project1.kinematics import SECONDS_PER_MINUTE, TWO_PI, WHEELS, MecanumKinematics, \
+from project1.core.frames import GroundTruthExtrinsics
+from project1.core.integration import wrap_angle
+from project1.core.kinematics import SECONDS_PER_MINUTE, TWO_PI, WHEELS, MecanumKinematics, \
     RobotGeometry
-from project1.odometry import Skip, WheelReader
+from project1.core.odometry import Skip, WheelReader
 
 MIN_STEPS = 20  # informative steps before an estimate is given
 

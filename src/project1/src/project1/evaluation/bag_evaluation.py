@@ -1,0 +1,498 @@
+"""``evaluate``: a bag's odometry against its ground truth, as a table, PNGs and TUM files.
+
+    rosrun project1 evaluate OUT.bag                          # the bag's /odom, as recorded
+    rosrun project1 evaluate OUT.bag --extrinsics P.yaml      # ... through P.yaml's marker
+    rosrun project1 evaluate IN.bag --params P.yaml [--method rk ...]   # computed, and nominal
+
+What is evaluated:
+- a bag with /odom (odometry_from_bag's output, a recording of the node), without
+  --recompute: that /odom as it is. Nothing says which parameters or method made it, so
+  the options that say how to compute odometry (--params, --method, --velocity-source) are
+  refused, with a pointer to --recompute; --extrinsics gives the marker extrinsics.
+- otherwise (no /odom, or --recompute): the odometry computed from /wheel_states by the
+  node's own pipeline (project1.core.pipeline, as odometry_from_bag runs it) for each --method,
+  with the
+  nominal parameters, or with --params' and then with the nominal ones beside them for
+  comparison (the nominal without marker extrinsics, as calibrate compares them).
+- --initial-pose is refused: the evaluation aligns the odometry to the first ground-truth
+  pose, which takes any start pose away (it moves the whole trajectory rigidly).
+
+The errors are project1.evaluation.metrics's (the same as the calibration's): odom aligned to the
+world on the first ground-truth pose through the marker extrinsics, the OptiTrack marker
+pose predicted and compared at each ground-truth sample; relative errors over pairs of
+samples 1 s and 1 m apart.
+
+Written beside each other (--output-dir, default the current directory), named after the
+bag: STEM_trajectory.png and STEM_errors.png (every odometry evaluated), and the compared
+poses of the evaluated odometry (the params file's, or the only one) in TUM format,
+STEM_groundtruth.tum and STEM_odometry.tum (STEM_odometry_METHOD.tum for several methods;
+planar: z = 0, roll = pitch = 0), so that ``evo_ape tum STEM_groundtruth.tum
+STEM_odometry.tum`` reproduces the table's ATE.
+"""
+
+import argparse
+import math
+import os
+from dataclasses import dataclass, field
+
+import numpy as np
+import yaml
+from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import Odometry
+from sensor_msgs.msg import JointState
+
+from project1.bags.course import POSE_TOPIC, POSE_TYPE, UNDECODABLE, WHEEL_TOPIC, WHEEL_TYPE, \
+    PoseCollector, check_definition, check_topic, decode_message, no_usable_messages
+from project1.evaluation.metrics import (EvaluationError, Trajectory, evaluate, ground_truth_samples,
+                         increasing_stamps, marker_poses, relative_error, write_tum)
+from project1.core.frames import GroundTruthExtrinsics, yaw_from_quaternion
+from project1.core.config import OdometryNodeConfig
+from project1.core.integration import IntegrationMethod
+from project1.core.kinematics import RobotGeometry
+from project1.core.odometry import VelocitySource
+from project1.core.params_file import ParamsFileError, load_params_file
+from project1.bags.wire import JointStateReader, WireError
+from project1.core.pipeline import OdometryPipeline
+from project1.core.stamps import seconds
+from project1.tools.progress import ProgressLine
+from project1.bags.access import open_raw_bag
+from project1.bags.access import bag_name
+
+ODOM_TOPIC = '/odom'  # the odometry node's
+ODOM_TYPE = 'nav_msgs/Odometry'
+RELATIVE_SECONDS = 1.0
+RELATIVE_METRES = 1.0
+NOMINAL = 'nominal'
+METHOD_NAMES = {IntegrationMethod.EULER: 'Euler', IntegrationMethod.RK: 'RK',
+                IntegrationMethod.EXACT: 'Exact'}
+
+
+def odometry_label(parameters, method):
+    """How tables and plot legends name a computed odometry: 'nominal, Euler'."""
+    return '%s, %s' % (parameters, METHOD_NAMES[IntegrationMethod.parse(method)])
+
+
+@dataclass
+class Subject:
+    """One odometry to evaluate: the node's pipeline with ``config`` (an OdometryNodeConfig)
+    run over the wheel topic, or the bag's recorded odometry topic when None; compared
+    through ``extrinsics``. ``parameters`` names the geometry ('nominal', a params file's
+    name)."""
+
+    label: str
+    config: object = None
+    extrinsics: GroundTruthExtrinsics = field(default_factory=GroundTruthExtrinsics)
+    parameters: str = NOMINAL
+    compared_only: bool = False  # the nominal beside a params file: no TUM files for it
+
+
+@dataclass
+class BagEvaluation:
+    """What ``evaluate_subjects`` found for one Subject."""
+
+    label: str
+    evaluation: object        # evaluation.Evaluation
+    per_second: object        # evaluation.RelativeError over RELATIVE_SECONDS
+    per_metre: object         # evaluation.RelativeError over RELATIVE_METRES
+    source: str               # e.g. '/odom of the bag (2871 poses)'
+    ground_truth_messages: int
+    frame_id: str
+    extrinsics: GroundTruthExtrinsics
+    compared_only: bool = False
+    method: IntegrationMethod = None  # of a computed odometry
+
+
+class _OdometryRun:
+    """A Subject's OdometryPipeline fed the wheel messages: its poses and skips."""
+
+    def __init__(self, subject):
+        self.subject = subject
+        self.pipeline = OdometryPipeline(subject.config)
+        self.rows = []
+
+    def update(self, fields):
+        """One JointState's (stamp ns, names, position, velocity), or the WireError of one
+        that does not decode (skipped, as the node skips it)."""
+        if isinstance(fields, WireError):
+            self.pipeline.malformed('it does not deserialise as sensor_msgs/JointState (%s)'
+                                    % fields)
+            return
+        output = self.pipeline.wheel_states(*fields)
+        if output is not None:
+            self.rows.append((seconds(output.stamp), output.x, output.y, output.theta))
+
+    def skipped(self):
+        counts = self.pipeline.counts
+        skipped = {reason.value: n for reason, n in counts.skipped.items() if n}
+        if counts.malformed:
+            skipped[UNDECODABLE] = counts.malformed
+        return skipped
+
+    def trajectory(self, path, wheel_topic):
+        if not self.rows:
+            raise no_usable_messages(path, wheel_topic, self.skipped())
+        rows = np.asarray(self.rows, dtype=float)
+        rows = rows[increasing_stamps(rows[:, 0])]
+        return Trajectory(rows[:, 0], rows[:, 1], rows[:, 2], rows[:, 3])
+
+    def source(self, wheel_topic, poses):
+        config = self.subject.config
+        geometry = config.geometry
+        text = '%s integrated with %s parameters (%s, r=%.6f l=%.5f w=%.5f N=%.4f T=%.3f, ' \
+               'velocities from %s; %d poses)' % (
+                   wheel_topic, 'the ' + NOMINAL if self.subject.parameters == NOMINAL
+                   else self.subject.parameters + "'s", METHOD_NAMES[config.method],
+                   geometry.wheel_radius, geometry.wheel_position_x, geometry.wheel_position_y,
+                   geometry.encoder_cpr, geometry.gear_ratio, config.velocity_source.value,
+                   poses)
+        skipped = ', '.join('%d %s' % (n, why) for why, n in self.skipped().items())
+        return text + ('; wheel messages skipped: %s' % skipped if skipped else '')
+
+
+def _odometry_row(msg):
+    p, q = msg.pose.pose.position, msg.pose.pose.orientation
+    return (msg.header.stamp.to_sec(), p.x, p.y, float(yaw_from_quaternion(q.x, q.y, q.z, q.w)))
+
+
+def _recorded_trajectory(path, rows, topic):
+    """Trajectory of the bag's nav_msgs/Odometry rows (stamps strictly increasing)."""
+    rows = np.asarray(rows, dtype=float).reshape(-1, 4)
+    rows = rows[increasing_stamps(rows[:, 0])]  # a set_pose output may repeat a stamp
+    if not np.all(np.isfinite(rows)):
+        raise EvaluationError('%s: %s contains NaN or infinity' % (path, topic))
+    return Trajectory(rows[:, 0], rows[:, 1], rows[:, 2], np.unwrap(rows[:, 3]))
+
+
+def evaluate_subjects(bag, subjects, odom_topic=ODOM_TOPIC, wheel_topic=WHEEL_TOPIC,
+                      pose_topic=POSE_TOPIC, progress=None):
+    """[BagEvaluation] of each Subject, in order, over an open rawbag reader, read once:
+    CourseBagError or EvaluationError in one line. ``progress``: the reader's callable."""
+    path = bag.path
+    types = bag.topic_types()
+    check_topic(path, types, pose_topic, POSE_TYPE, required=True)
+    check_definition(path, bag, pose_topic, PoseStamped)
+    topics = [pose_topic]
+    if any(subject.config is None for subject in subjects):
+        check_topic(path, types, odom_topic, ODOM_TYPE, required=True)
+        check_definition(path, bag, odom_topic, Odometry)
+        topics.append(odom_topic)
+    runs = [_OdometryRun(subject) for subject in subjects if subject.config is not None]
+    if runs:
+        check_topic(path, types, wheel_topic, WHEEL_TYPE, required=True)
+        check_definition(path, bag, wheel_topic, JointState)
+        topics.append(wheel_topic)
+    poses = PoseCollector()
+    recorded = []
+    joint_states = JointStateReader()
+    for message in bag.messages(topics, progress):
+        topic = message.connection.topic
+        if topic == pose_topic:
+            poses.add(decode_message(path, message, PoseStamped))
+        elif topic == wheel_topic:
+            try:
+                fields = joint_states.read(message.data)
+            except WireError as error:
+                fields = error
+            for run in runs:
+                run.update(fields)
+        else:
+            recorded.append(_odometry_row(decode_message(path, message, Odometry)))
+    if not poses.rows:
+        raise EvaluationError('%s: no usable %s message: nothing to evaluate against'
+                              % (path, pose_topic))
+    ground_truth = ground_truth_samples(poses.series())
+    results = []
+    for subject in subjects:
+        if subject.config is None:
+            trajectory = _recorded_trajectory(path, recorded, odom_topic)
+            source = '%s of the bag (%d poses)' % (odom_topic, len(trajectory.stamps))
+        else:
+            run = runs.pop(0)
+            trajectory = run.trajectory(path, wheel_topic)
+            source = run.source(wheel_topic, len(trajectory.stamps))
+        evaluation = evaluate(trajectory, ground_truth, subject.extrinsics)
+        results.append(BagEvaluation(
+            subject.label, evaluation, relative_error(evaluation, RELATIVE_SECONDS, 's'),
+            relative_error(evaluation, RELATIVE_METRES, 'm'), source,
+            len(poses.rows) + poses.non_finite, ground_truth.frame_id, subject.extrinsics,
+            subject.compared_only, subject.config.method if subject.config else None))
+    return results
+
+
+def evaluate_bag(path, config=None, extrinsics=None, recompute=False, odom_topic=ODOM_TOPIC,
+                 wheel_topic=WHEEL_TOPIC, pose_topic=POSE_TOPIC, progress=None,
+                 parameters=NOMINAL):
+    """BagEvaluation of one odometry through ``extrinsics``: the bag's ``odom_topic`` if it
+    has one and not ``recompute``, else the node's pipeline with ``config`` (an
+    OdometryNodeConfig; nominal if None, its geometry named ``parameters``) run over its
+    wheel messages."""
+    extrinsics = extrinsics or GroundTruthExtrinsics()
+    with open_raw_bag(path) as bag:
+        if not recompute and check_topic(path, bag.topic_types(), odom_topic, ODOM_TYPE,
+                                         required=False):
+            subject = Subject('%s of the bag' % odom_topic, None, extrinsics)
+        else:
+            config = config or OdometryNodeConfig()
+            subject = Subject(odometry_label(parameters, config.method), config, extrinsics,
+                              parameters)
+        return evaluate_subjects(bag, [subject], odom_topic, wheel_topic, pose_topic,
+                                 progress)[0]
+
+
+# --- the report -------------------------------------------------------------------------
+
+def _extrinsics_text(extrinsics):
+    return ('marker (%.4f, %.4f) m in base_link, yaw offset %.4f rad, time offset %.4f s'
+            % (extrinsics.marker_x, extrinsics.marker_y, extrinsics.yaw_offset,
+               extrinsics.time_offset))
+
+
+def _table_rows(result):
+    """(row label, text) of one BagEvaluation's figures."""
+    e = result.evaluation
+    rows = [
+        ('ATE position RMSE (m)', '%.4f' % e.rmse),
+        ('ATE position mean (m)', '%.4f' % e.mean),
+        ('ATE position median (m)', '%.4f' % e.median),
+        ('ATE position max (m)', '%.4f' % e.max),
+        ('ATE position final (m)', '%.4f' % e.final),
+        ('heading RMSE (deg)', '%.3f' % math.degrees(e.heading_rmse)),
+        ('distance travelled (m)', '%.3f' % e.distance),
+        ('final error per metre travelled (%)', '%.2f' % (100.0 * e.final_per_metre)),
+    ]
+    for relative in (result.per_metre, result.per_second):
+        label = 'relative error over %g %s' % (relative.delta, relative.unit)
+        rows += [('%s: RMSE (m)' % label, '%.4f' % relative.rmse),
+                 ('%s: mean (m)' % label, '%.4f' % relative.mean),
+                 ('%s: heading RMSE (deg)' % label,
+                  '%.3f' % math.degrees(relative.rotation_rmse)),
+                 ('%s: pairs' % label, '%d' % relative.pairs)]
+    return rows
+
+
+def _ground_truth_text(result):
+    e = result.evaluation
+    excluded = ', '.join('%d %s' % (n, why) for why, n in e.excluded.items())
+    return '%d messages, %d samples compared%s; alignment on the first %d samples' % (
+        result.ground_truth_messages, e.samples,
+        ' (left out: %s)' % excluded if excluded else '', e.anchor_samples)
+
+
+def _described(name, results, describe):
+    """'NAME: TEXT' when every result has the same TEXT, else a line per result."""
+    texts = [describe(result) for result in results]
+    if len(set(texts)) == 1:
+        return ['%s: %s' % (name, texts[0])]
+    return ['%s:' % name] + ['  %s: %s' % (result.label, text)
+                             for result, text in zip(results, texts)]
+
+
+def report_lines(results):
+    """What each odometry is, and the table of errors: one column per BagEvaluation."""
+    if isinstance(results, BagEvaluation):
+        results = [results]
+    lines = _described('odometry', results, lambda result: result.source)
+    lines += _described('ground truth', results, _ground_truth_text)
+    lines += _described('extrinsics', results, lambda result: _extrinsics_text(result.extrinsics))
+    columns = [[text for _, text in _table_rows(result)] for result in results]
+    widths = [max(12, len(result.label)) for result in results]
+    lines += ['', '%-42s' % 'error of the OptiTrack marker pose' + ''.join(
+        '  %*s' % (width, result.label) for width, result in zip(widths, results))]
+    for k, (label, _) in enumerate(_table_rows(results[0])):
+        lines.append('%-42s' % label + ''.join('  %*s' % (width, column[k])
+                                               for width, column in zip(widths, columns)))
+    improvements = _improvement_lines(results)
+    return lines + ([''] + improvements if improvements else [])
+
+
+def _improvement_lines(results):
+    """'P.yaml, Euler: ATE RMSE 1.3914 m with the nominal parameters -> 0.2347 m (5.9x
+    smaller)' for each odometry with a nominal comparison of the same method."""
+    nominal = {result.method: result for result in results if result.compared_only}
+    lines = []
+    for result in results:
+        before = nominal.get(result.method)
+        if result.compared_only or before is None:
+            continue
+        was, now = before.evaluation.rmse, result.evaluation.rmse
+        change = '%.1fx smaller' % (was / now) if was >= now else '%.1fx larger' % (now / was)
+        lines.append('%s: ATE RMSE %.4f m with the nominal parameters -> %.4f m (%s)'
+                     % (result.label, was, now, change))
+    return lines
+
+
+# --- output files ----------------------------------------------------------------------------
+
+def output_paths(directory, bag_path):
+    stem = os.path.join(directory, os.path.splitext(bag_name(bag_path))[0])
+    return {'trajectory': stem + '_trajectory.png', 'errors': stem + '_errors.png',
+            'groundtruth': stem + '_groundtruth.tum', 'odometry': stem + '_odometry.tum'}
+
+
+def write_tum_files(paths, evaluation, odometry_path=None):
+    """The compared poses: measured and predicted marker poses at the samples (the
+    predicted ones to ``odometry_path``, default paths['odometry'])."""
+    truth, predicted = marker_poses(evaluation)
+    write_tum(paths['groundtruth'], evaluation.times, *truth)
+    write_tum(odometry_path or paths['odometry'], evaluation.times, *predicted)
+    return [paths['groundtruth'], odometry_path or paths['odometry']]
+
+
+def _write_tum_outputs(paths, results):
+    """TUM files of the evaluated (not compared-only) odometries; the paths written. The
+    ground truth is the same for all of them (the same samples and extrinsics)."""
+    main = [result for result in results if not result.compared_only]
+    if len(main) == 1:
+        return write_tum_files(paths, main[0].evaluation)
+    written = [paths['groundtruth']]
+    truth, _ = marker_poses(main[0].evaluation)
+    write_tum(paths['groundtruth'], main[0].evaluation.times, *truth)
+    for result in main:
+        path = '%s_%s.tum' % (paths['odometry'][:-len('.tum')], result.method.name.lower())
+        write_tum(path, result.evaluation.times, *marker_poses(result.evaluation)[1])
+        written.append(path)
+    return written
+
+
+def write_plots(paths, evaluations, name, frame_id='world', what='odometry'):
+    """Trajectory and error PNGs (``output_paths``) of {label: Evaluation} for the bag called
+    ``name``; the titles call the odometry ``what``."""
+    from project1.evaluation.plotting import plot_errors, plot_trajectories  # matplotlib: only when plotting
+    return [plot_trajectories(paths['trajectory'], evaluations,
+                              '%s: %s over ground truth' % (name, what), frame_id),
+            plot_errors(paths['errors'], evaluations,
+                        '%s: %s error against ground truth' % (name, what))]
+
+
+# --- the command --------------------------------------------------------------------------
+
+class _Refused(Exception):
+    """An option this evaluation cannot honour; the message says why and what to do."""
+
+
+def _parser():
+    parser = argparse.ArgumentParser(
+        prog='evaluate',
+        description="Errors of a bag's odometry against its ground truth (/robot/pose): "
+                    "ATE, heading, relative errors per metre and per second; PNG plots and "
+                    "TUM files of the compared trajectories. A bag with /odom is evaluated "
+                    "as recorded; otherwise (or with --recompute) the odometry is computed "
+                    "from /wheel_states, for each --method, with the nominal parameters or "
+                    "with --params' and the nominal ones beside them.")
+    parser.add_argument('bag', metavar='BAG',
+                        help='an odometry_from_bag output or a recording with /odom, or a '
+                             'course bag (then the odometry is computed); ROS 1, or ROS 2 (a '
+                             'rosbag2 directory, a .mcap or .db3)')
+    parser.add_argument('--recompute', action='store_true',
+                        help='compute the odometry from the wheel topic even if the bag has '
+                             '/odom (it is computed anyway when the bag has none)')
+    parser.add_argument('--params', metavar='PARAMS.yaml',
+                        help='compute the odometry with these robot parameters (a complete '
+                             'params file, e.g. the output of calibrate) and compare it '
+                             'through its marker extrinsics; the nominal parameters are '
+                             'evaluated beside it')
+    parser.add_argument('--method', action='append', type=str.lower, metavar='METHOD',
+                        choices=[m.name.lower() for m in IntegrationMethod],
+                        help='integration method of the computed odometry: euler, rk or '
+                             'exact; repeatable (default: euler, like the node)')
+    parser.add_argument('--velocity-source', choices=[s.value for s in VelocitySource],
+                        help='wheel speeds of the computed odometry from encoder ticks '
+                             '(default) or the rad/min field')
+    parser.add_argument('--extrinsics', metavar='PARAMS.yaml',
+                        help="the marker extrinsics (a params file's ground_truth: section) "
+                             "to compare through, e.g. for a bag's /odom computed with that "
+                             "file (default: --params' own; none for the nominal parameters)")
+    # odometry_from_bag's option, refused with the reason (see _check_options)
+    parser.add_argument('--initial-pose', nargs=3, type=float, help=argparse.SUPPRESS)
+    parser.add_argument('--output-dir', '-d', default='.', metavar='DIR',
+                        help='where the PNGs and TUM files go (default: .)')
+    parser.add_argument('--no-plots', action='store_true', help='write no PNGs')
+    parser.add_argument('--odom-topic', default=ODOM_TOPIC)
+    parser.add_argument('--wheel-topic', default=WHEEL_TOPIC)
+    parser.add_argument('--pose-topic', default=POSE_TOPIC)
+    return parser
+
+
+def _check_options(args, recorded):
+    if args.initial_pose is not None:
+        raise _Refused('--initial-pose changes nothing in an evaluation: the odometry is '
+                       'aligned to the first ground-truth pose, which moves the whole '
+                       'trajectory rigidly onto it whatever its start (odometry_from_bag '
+                       'takes it)')
+    given = [option for option, value in (('--params', args.params), ('--method', args.method),
+                                          ('--velocity-source', args.velocity_source))
+             if value]
+    if recorded and given:
+        raise _Refused('%s has %s, which is evaluated as recorded: %s set%s how odometry is '
+                       'computed; add --recompute to compute it from %s with %s (to compare '
+                       'the recorded %s through a params file\'s marker extrinsics, give '
+                       '--extrinsics PARAMS.yaml alone)'
+                       % (args.bag, args.odom_topic, ', '.join(given),
+                          '' if len(given) > 1 else 's', args.wheel_topic,
+                          'them' if len(given) > 1 else 'it', args.odom_topic))
+
+
+def _extrinsics_file(path):
+    """The GroundTruthExtrinsics of a params file that has a ground_truth: section."""
+    _, extrinsics = load_params_file(path)  # the errors of an unreadable or invalid file
+    with open(path) as stream:
+        data = yaml.safe_load(stream)
+    if not isinstance(data, dict) or not data.get('ground_truth'):
+        raise ParamsFileError('%s has no ground_truth: section (the marker extrinsics)' % path)
+    return extrinsics
+
+
+def _subjects(args, recorded):
+    extrinsics = _extrinsics_file(args.extrinsics) if args.extrinsics else None
+    if recorded:
+        return [Subject('%s of the bag' % args.odom_topic, None,
+                        extrinsics or GroundTruthExtrinsics())]
+    methods = list(dict.fromkeys(IntegrationMethod.parse(m) for m in args.method or ['euler']))
+    velocity_source = args.velocity_source or VelocitySource.TICKS.value
+
+    def subject(geometry, parameters, method, subject_extrinsics, compared_only=False):
+        config = OdometryNodeConfig(geometry=geometry, method=method,
+                                    velocity_source=VelocitySource.parse(velocity_source))
+        return Subject(odometry_label(parameters, method), config, subject_extrinsics,
+                       parameters, compared_only)
+
+    nominal = [subject(RobotGeometry(), NOMINAL, method, GroundTruthExtrinsics(),
+                       compared_only=bool(args.params)) for method in methods]
+    if not args.params:
+        if extrinsics:
+            for s in nominal:
+                s.extrinsics = extrinsics
+        return nominal
+    geometry, params_extrinsics = load_params_file(args.params, complete=True)
+    name = os.path.basename(args.params)
+    if name == NOMINAL:
+        name = args.params
+    return nominal + [subject(geometry, name, method, extrinsics or params_extrinsics)
+                      for method in methods]
+
+
+def main(argv=None):
+    parser = _parser()
+    args = parser.parse_args(argv)
+    try:
+        with open_raw_bag(args.bag) as bag:
+            recorded = not args.recompute and check_topic(
+                args.bag, bag.topic_types(), args.odom_topic, ODOM_TYPE, required=False)
+            _check_options(args, recorded)
+            subjects = _subjects(args, recorded)
+            results = evaluate_subjects(bag, subjects, args.odom_topic, args.wheel_topic,
+                                        args.pose_topic, ProgressLine('reading %s' % args.bag))
+        os.makedirs(args.output_dir, exist_ok=True)
+        paths = output_paths(args.output_dir, args.bag)
+        written = _write_tum_outputs(paths, results)
+        if not args.no_plots:
+            written += write_plots(paths, {r.label: r.evaluation for r in results},
+                                   bag_name(args.bag), results[0].frame_id or 'world')
+    except (ValueError, _Refused) as error:  # CourseBagError, EvaluationError, ParamsFileError
+        parser.exit(2, 'evaluate: error: %s\n' % ' '.join(str(error).split()))
+    except OSError as error:  # the output directory or files
+        parser.exit(2, 'evaluate: error: %s: %s\n' % (error.filename, error.strerror))
+    print('%s:' % args.bag)
+    print('\n'.join(report_lines(results) + ['']))
+    for path in written:
+        print('wrote %s' % path)

@@ -16,7 +16,7 @@ import pathlib
 import sys
 import numpy as np
 
-from project1.bags.course import POSE_TOPIC, WHEEL_TOPIC
+from project1.core.interface import POSE_TOPIC, WHEEL_TOPIC
 from project1.core.integration import IntegrationMethod
 from project1.tools.progress import ProgressLine
 from project1_calibration.fit import course_evaluations

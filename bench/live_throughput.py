@@ -34,7 +34,7 @@ import xmlrpc.client
 import genpy
 import rosbag
 
-from project1.bags.course import POSE_TOPIC, WHEEL_TOPIC
+from project1.core.interface import POSE_TOPIC, WHEEL_TOPIC
 from project1.core.odometry import WheelReader
 from project1.offline.bag_odometry import odometry_for, odometry_from_bag
 from project1.tools.progress import ProgressLine

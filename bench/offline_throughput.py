@@ -22,7 +22,7 @@ import time
 import rosbag
 from sensor_msgs.msg import JointState
 
-from project1.bags.course import WHEEL_TOPIC
+from project1.core.interface import WHEEL_TOPIC
 from project1.offline.bag_odometry import odometry_for, odometry_from_bag
 from project1.core.pipeline import OdometryPipeline
 from project1.bags.ros1_bag import write_bag

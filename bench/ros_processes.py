@@ -11,7 +11,7 @@ import xmlrpc.client
 
 import rosgraph
 
-from project1.bags.course import WHEEL_TOPIC
+from project1.core.interface import WHEEL_TOPIC
 
 NODE = '/fw_omnidirectional_robot_node'
 

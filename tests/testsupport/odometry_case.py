@@ -15,6 +15,7 @@ import rospy
 from geometry_msgs.msg import TwistStamped
 from nav_msgs.msg import Odometry
 
+from project1.core.interface import NODE_NAME
 from project1.msg import WheelSpeed
 from project1.srv import SetPose
 
@@ -24,7 +25,6 @@ from .ros_harness import TIMEOUT, Inbox, WheelFeeder, \
 
 TOLERANCE = 1e-9
 SET_POSE_TEXT = 'a new pose has been set'
-NODE_NAME = 'fw_omnidirectional_robot_node'
 
 
 def consistent_tick_deltas(rng):

@@ -11,7 +11,7 @@ import rosbag
 import yaml
 
 from conftest import course_bag, run_main, split_progress
-from project1.evaluation import bag_evaluation
+from project1.tools import evaluate
 from project1.bags.course import read_course_bag, write_course_bag
 from project1.core.integration import IntegrationMethod
 from project1.core.kinematics import RobotGeometry
@@ -105,7 +105,7 @@ def test_calibrate_writes_a_params_file_and_the_report(sim_bags, tmp_path, capsy
     assert '# estimated: ' in output.read_text() and \
         'l+w (wheel_position_x, wheel_position_y)' in output.read_text()
 
-    status, out, err, _ = run(bag_evaluation.main, [sim_bags[1], '--params', output,
+    status, out, err, _ = run(evaluate.main, [sim_bags[1], '--params', output,
                                                    '--method', 'rk', '--no-plots',
                                                    '-d', tmp_path], capsys)
     assert status == 0, err
@@ -142,7 +142,7 @@ def test_bag_without_ground_truth_gives_n_only(sim_bags, tmp_path, capsys):
     geometry, _ = load_params_file(output)
     assert geometry.encoder_cpr == pytest.approx(TRUE_GEOMETRY.encoder_cpr, rel=0.003)
     assert geometry.wheel_radius == RobotGeometry().wheel_radius
-    status, out, err, _ = run(bag_evaluation.main, [bag, '--params', output, '-d', tmp_path],
+    status, out, err, _ = run(evaluate.main, [bag, '--params', output, '-d', tmp_path],
                               capsys)
     assert status == 2 and 'no /robot/pose topic' in err and 'Traceback' not in err
 

@@ -22,6 +22,7 @@ import rosbag
 from geometry_msgs.msg import PoseStamped
 
 from project1.evaluation import bag_evaluation
+from project1.tools import evaluate
 
 from project1.offline import bag_odometry
 
@@ -57,7 +58,7 @@ def bags(tmp_path_factory):
 
 
 def run_evaluate(arguments, capsys):
-    bag_evaluation.main(arguments)
+    evaluate.main(arguments)
     return capsys.readouterr().out
 
 
@@ -207,7 +208,7 @@ def test_options_of_a_computation_are_refused_on_a_recorded_odom(bags, tmp_path,
                                                                  options):
     options = [bags['params'] if option == 'PARAMS' else option for option in options]
     with pytest.raises(SystemExit) as exit_info:
-        bag_evaluation.main([bags['out'], '-d', str(tmp_path)] + options)
+        evaluate.main([bags['out'], '-d', str(tmp_path)] + options)
     err = capsys.readouterr().err
     assert exit_info.value.code == 2 and len(err.strip().splitlines()) == 1, err
     assert err.startswith('evaluate: error: %s has /odom, which is evaluated as recorded: '
@@ -221,7 +222,7 @@ def test_options_of_a_computation_are_refused_on_a_recorded_odom(bags, tmp_path,
 def test_initial_pose_is_refused_because_the_alignment_takes_it_away(bags, tmp_path, capsys):
     for bag in (bags['in'], bags['out']):
         with pytest.raises(SystemExit) as exit_info:
-            bag_evaluation.main([bag, '--initial-pose', '1', '2', '0.5', '-d', str(tmp_path)])
+            evaluate.main([bag, '--initial-pose', '1', '2', '0.5', '-d', str(tmp_path)])
         err = capsys.readouterr().err
         assert exit_info.value.code == 2 and len(err.strip().splitlines()) == 1, err
         assert 'aligned to the first ground-truth pose' in err
@@ -262,7 +263,7 @@ def test_methods_and_velocity_source_are_each_computed(bags, tmp_path, capsys):
 def test_plots_are_written_and_name_what_they_show(bags, tmp_path, capsys, monkeypatch):
     shown = []
     write_plots = bag_evaluation.write_plots
-    monkeypatch.setattr(bag_evaluation, 'write_plots', lambda paths, evaluations, *args: (
+    monkeypatch.setattr(evaluate, 'write_plots', lambda paths, evaluations, *args: (
         shown.append(list(evaluations)) or write_plots(paths, evaluations, *args)))
     output = run_evaluate([bags['in'], '--params', bags['params'], '--method', 'rk',
                            '-d', str(tmp_path)], capsys)
@@ -396,7 +397,7 @@ def test_bad_input_one_line_error_and_exit_2(bags, tmp_path, capsys):
     ]
     for arguments, reason in cases:
         with pytest.raises(SystemExit) as exit_info:
-            bag_evaluation.main(arguments + ['-d', str(tmp_path / 'out')])
+            evaluate.main(arguments + ['-d', str(tmp_path / 'out')])
         err = capsys.readouterr().err
         assert exit_info.value.code == 2, arguments
         errors = [line for line in err.splitlines() if line.startswith('evaluate')]

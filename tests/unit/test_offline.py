@@ -26,6 +26,7 @@ from tf2_msgs.msg import TFMessage
 from conftest import command_stderr, course_bag
 from testsupport.course_bags import REPO_ROOT
 from project1.offline import bag_odometry
+from project1.tools import odometry_from_bag
 from project1.bags import access, records, ros1_bag
 from project1.bags.course import write_course_bag
 from project1.bags.records import CourseBagError
@@ -251,7 +252,7 @@ def test_params_file_and_initial_pose_are_used(sim_bag, tmp_path, recording):
     params = tmp_path / 'true.yaml'
     write_params_file(params, TRUE_GEOMETRY, GroundTruthExtrinsics())
     out = tmp_path / 'out.bag'
-    bag_odometry.main([sim_bag, '--output', str(out), '--params', str(params), '--method', 'rk',
+    odometry_from_bag.main([sim_bag, '--output', str(out), '--params', str(params), '--method', 'rk',
                   '--initial-pose', '1', '2', '0.5'])
     first, _ = messages_by_topic(out, ['/odom'])['/odom'][0]
     assert (first.pose.pose.position.x, first.pose.pose.position.y) == (1.0, 2.0)
@@ -324,7 +325,7 @@ def test_bad_input_one_line_error_and_exit_2(tmp_path, sim_bag, capsys):
     for arguments, reason in bad_inputs(tmp_path, sim_bag):
         out = tmp_path / 'out.bag'
         with pytest.raises(SystemExit) as exit_info:
-            bag_odometry.main(arguments + ['--output', str(out)])
+            odometry_from_bag.main(arguments + ['--output', str(out)])
         err = capsys.readouterr().err
         assert exit_info.value.code == 2, arguments
         # the error is the last line, the only one from the command itself (progress lines

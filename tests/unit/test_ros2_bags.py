@@ -31,9 +31,8 @@ from tf2_msgs.msg import TFMessage
 from conftest import course_bag, run_main, split_progress
 from testsupport.course_bags import REPO_ROOT
 from testsupport.rosbags_support import RosbagsMissing, require_rosbags
-from project1.evaluation import bag_evaluation
+from project1.tools import evaluate, odometry_from_bag, simulate_bag
 from project1.offline import bag_odometry
-from project1.sim import simulator
 from project1.bags.course import read_course_bag, write_course_bag, write_course_rosbag2
 from project1.core.config import OdometryNodeConfig
 from project1.core.frames import GroundTruthExtrinsics
@@ -254,7 +253,7 @@ def test_every_evaluate_figure_and_tum_file_equals_the_ros1_ones(bags, tmp_path,
              'converted mcap, zstd chunks': 'converted_mcap_zstd_chunks'}
     for k, (name, stem) in enumerate(stems.items()):
         out_dir = tmp_path / ('evaluation%d' % k)
-        status, report, err = run(bag_evaluation.main, [
+        status, report, err = run(evaluate.main, [
             bags[name], '--params', params, '--method', 'euler', '--method', 'rk',
             '--no-plots', '-d', out_dir], capsys)
         assert status == 0, err
@@ -395,7 +394,7 @@ def test_the_ros2_output_evaluates_like_the_ros1_output(bags, ros1_outputs, tmp_
         geometry=TRUE_GEOMETRY, method=IntegrationMethod.RK))
     reports = []
     for path in (ros1_out, out):
-        status, report, err = run(bag_evaluation.main, [path, '--no-plots', '-d', tmp_path],
+        status, report, err = run(evaluate.main, [path, '--no-plots', '-d', tmp_path],
                                   capsys)
         assert status == 0, err
         assert '/odom of the bag' in report
@@ -440,12 +439,12 @@ def test_an_output_that_exists_is_refused_and_left_alone(bags, tmp_path, capsys)
     existing = tmp_path / 'existing'
     existing.mkdir()
     (existing / 'keep.txt').write_text('mine')
-    status, out, err = run(bag_odometry.main, [bags['a_mcap'], '-o', existing], capsys)
+    status, out, err = run(odometry_from_bag.main, [bags['a_mcap'], '-o', existing], capsys)
     assert status == 2 and len(err) == 1, err
     assert str(existing) in err[0] and 'exists already' in err[0]
     assert os.listdir(str(existing)) == ['keep.txt']
     # a ROS 1 input is written as a ROS 1 bag: --storage is refused, nothing written
-    status, out, err = run(bag_odometry.main, [bags['a.bag'], '-o', tmp_path / 'x.bag',
+    status, out, err = run(odometry_from_bag.main, [bags['a.bag'], '-o', tmp_path / 'x.bag',
                                           '--storage', 'mcap'], capsys)
     assert status == 2 and len(err) == 1 and 'ROS 1 bag' in err[0], err
     assert not os.path.exists(str(tmp_path / 'x.bag'))
@@ -459,7 +458,7 @@ def test_a_failed_run_leaves_no_output_directory(bags, tmp_path, capsys):
         msg.position = [float(k)] * 4
         messages.append(('/wheel_states', msg, 1000000000 + k * 20000000))
     source = write_rosbag2(tmp_path / 'zero_stamps', messages, 'sqlite3')
-    status, out, err = run(bag_odometry.main, [source, '-o', tmp_path / 'out'], capsys)
+    status, out, err = run(odometry_from_bag.main, [source, '-o', tmp_path / 'out'], capsys)
     assert status == 2 and len(err) == 1 and 'no usable /wheel_states' in err[0], err
     assert not os.path.exists(str(tmp_path / 'out'))
 
@@ -469,9 +468,9 @@ def test_a_failed_run_leaves_no_output_directory(bags, tmp_path, capsys):
 def test_simulate_bag_writes_the_same_recording_as_a_ros2_bag(rosbags_installed, tmp_path,
                                                                capsys):
     common = ['--trajectory', 'rotate', '--seed', '4', '--duration', '8']
-    status, _, err = run(simulator.main, [tmp_path / 'sim.bag'] + common, capsys)
+    status, _, err = run(simulate_bag.main, [tmp_path / 'sim.bag'] + common, capsys)
     assert status == 0, err
-    status, out, err = run(simulator.main, [tmp_path / 'sim2', '--format', 'ros2',
+    status, out, err = run(simulate_bag.main, [tmp_path / 'sim2', '--format', 'ros2',
                                             '--storage', 'sqlite3'] + common, capsys)
     assert status == 0, err
     with open(str(tmp_path / 'sim2' / 'metadata.yaml')) as stream:
@@ -480,7 +479,7 @@ def test_simulate_bag_writes_the_same_recording_as_a_ros2_bag(rosbags_installed,
     assert os.path.isfile(str(tmp_path / 'sim2.true.yaml'))
     assert_same_course_data(read_course_bag(str(tmp_path / 'sim2')),
                             read_course_bag(str(tmp_path / 'sim.bag')))
-    status, out, err = run(simulator.main, [tmp_path / 'sim3', '--storage', 'mcap'], capsys)
+    status, out, err = run(simulate_bag.main, [tmp_path / 'sim3', '--storage', 'mcap'], capsys)
     assert status == 2 and '--storage is for --format ros2' in err[-1]
 
 
@@ -587,8 +586,8 @@ def test_bad_input_is_one_line_naming_the_file(bags, tmp_path, capsys, make, mes
                                                commands):
     path = str(make(bags, tmp_path))
     argvs = {'calibrate': (calibrate_main, [path, '-o', tmp_path / 'p.yaml']),
-             'evaluate': (bag_evaluation.main, [path, '--no-plots', '-d', tmp_path / 'ev']),
-             'odometry_from_bag': (bag_odometry.main, [path, '-o', tmp_path / 'out'])}
+             'evaluate': (evaluate.main, [path, '--no-plots', '-d', tmp_path / 'ev']),
+             'odometry_from_bag': (odometry_from_bag.main, [path, '-o', tmp_path / 'out'])}
     for main, argv in (argvs[name] for name in commands):
         status, out, err = run(main, argv, capsys)
         assert status == 2, (main.__module__, out, err)
@@ -605,9 +604,9 @@ def test_without_rosbags_a_ros2_bag_gets_one_line_saying_what_to_install(tmp_pat
     for module in ('rosbags', 'rosbags.rosbag2', 'rosbags.typesys', 'rosbags.interfaces'):
         monkeypatch.setitem(sys.modules, module, None)  # import fails as if not installed
     for main, argv in ((calibrate_main, [bag, '-o', tmp_path / 'p.yaml']),
-                       (bag_evaluation.main, [bag, '--no-plots']),
-                       (bag_odometry.main, [bag, '-o', tmp_path / 'out']),
-                       (simulator.main, [tmp_path / 'sim', '--format', 'ros2',
+                       (evaluate.main, [bag, '--no-plots']),
+                       (odometry_from_bag.main, [bag, '-o', tmp_path / 'out']),
+                       (simulate_bag.main, [tmp_path / 'sim', '--format', 'ros2',
                                          '--duration', '4'])):
         status, out, err = run(main, argv, capsys)
         assert status == 2 and len(err) == 1, err

@@ -16,8 +16,9 @@ from project1.core.integration import IntegrationMethod
 from project1.core.kinematics import WHEELS, MecanumKinematics, RobotGeometry
 from project1.core.odometry import Event, WheelOdometry
 from project1.core.params_file import load_params_file, write_params_file
-from project1.sim.simulator import (TRAJECTORIES, Recording, SimulationConfig, main, simulate,
-                                true_params_path)
+from project1.sim.simulator import TRAJECTORIES, Recording, SimulationConfig, simulate, \
+    true_params_path
+from project1.tools.simulate_bag import main
 
 TRUE_GEOMETRY = RobotGeometry(wheel_radius=0.0725, wheel_position_x=0.205,
                               wheel_position_y=0.165, encoder_cpr=38.0, gear_ratio=5.0)

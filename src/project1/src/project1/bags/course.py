@@ -14,6 +14,7 @@ import math
 from dataclasses import dataclass
 from typing import Optional
 
+from project1.core.interface import POSE_TOPIC, WHEEL_TOPIC
 from project1.core.frames import yaw_from_quaternion
 from project1.core.kinematics import WHEELS
 from project1.core.lazy_numpy import np
@@ -24,8 +25,6 @@ from project1.bags.wire import JointStateReader, WireError
 from project1.bags.access import open_raw_bag
 from project1.bags.records import CourseBagError
 
-WHEEL_TOPIC = '/wheel_states'
-POSE_TOPIC = '/robot/pose'
 WHEEL_TYPE = 'sensor_msgs/JointState'
 POSE_TYPE = 'geometry_msgs/PoseStamped'
 WHEEL_FRAME = 'base_link'

@@ -1,4 +1,5 @@
-"""``odometry_from_bag``: the live node's outputs computed over a bag, without a master.
+"""The live node's outputs computed over a bag, without a master: the offline front end
+behind the ``odometry_from_bag`` command (project1.tools.odometry_from_bag).
 
 The same pipeline (project1.core.pipeline) and the same message building
 (project1.ros1.odometry_messages) as fw_omnidirectional_robot_node, driven by the bag instead of
@@ -22,35 +23,27 @@ per-message API would cost more than everything else together, docs/benchmarks.m
 memory holds a chunk and ``REORDER_WINDOW`` of messages, whatever the bag's size.
 """
 
-import argparse
 import bisect
-import dataclasses
 import os
-import sys
 from dataclasses import dataclass, field
 
-from project1.bags.course import WHEEL_TOPIC, WHEEL_TYPE, check_definition, check_topic, no_usable_messages
+from project1.bags.course import WHEEL_TYPE, check_definition, check_topic, no_usable_messages
 from project1.bags.records import CourseBagError
 from project1.core.config import OdometryNodeConfig
 from project1.core.frames import GroundTruthExtrinsics
 from project1.core.integration import IntegrationMethod
+from project1.core.interface import CMD_VEL_TOPIC, NODE_NAME, ODOM_TOPIC, TF_TOPIC, WHEEL_TOPIC, WHEELS_RPM_TOPIC
 from project1.core.kinematics import RobotGeometry
 from project1.bags.message_types import JOINT_STATE, ODOMETRY, TF_MESSAGE, TWIST_STAMPED, WHEEL_SPEED
 from project1.core.odometry import Event, Pose2D, VelocitySource
 from project1.core.pipeline import OdometryPipeline
 from project1.core.stamps import NANOSECONDS
 from project1.core.params_file import load_noise_model, load_params_file
-from project1.tools.progress import ProgressLine
 from project1.bags.access import bag_writer_for, open_raw_bag
 from project1.bags.records import Connection, RawMessage
-from project1.bags.ros2_bag import STORAGES, Rosbag2Connection
+from project1.bags.ros2_bag import Rosbag2Connection
 from project1.bags.wire import JointStateReader, OutputWriter, WireError
 
-NODE_NAME = '/fw_omnidirectional_robot_node'
-ODOM_TOPIC = '/odom'
-CMD_VEL_TOPIC = '/cmd_vel'
-WHEELS_RPM_TOPIC = '/wheels_rpm'
-TF_TOPIC = '/tf'
 OUTPUT_TYPES = {ODOM_TOPIC: ODOMETRY, TF_TOPIC: TF_MESSAGE, CMD_VEL_TOPIC: TWIST_STAMPED,
                 WHEELS_RPM_TOPIC: WHEEL_SPEED}
 # ns of bag time the output is held back to be written in time order: an output's bag time
@@ -77,7 +70,7 @@ def output_connection(topic, msg_type):
     return Connection(topic, {
         b'topic': topic.encode(), b'type': msg_type._type.encode(),
         b'md5sum': msg_type._md5sum.encode(), b'message_definition': msg_type._full_text.encode(),
-        b'callerid': NODE_NAME.encode(), b'latching': b'0'})
+        b'callerid': ('/' + NODE_NAME).encode(), b'latching': b'0'})
 
 
 class BagOutputs:
@@ -215,10 +208,10 @@ def odometry_from_bag(in_path, out_path, config, wheel_topic=WHEEL_TOPIC, progre
                     raise no_usable_messages(in_path, wheel_topic, skipped)
                 ordered.flush()
         except OSError as error:
-            _remove(out_path)
+            remove_output(out_path)
             raise CourseBagError('cannot write bag %s: %s' % (out_path, error.strerror or error))
         except BaseException:
-            _remove(out_path)
+            remove_output(out_path)
             raise
     summary.written = dict(outputs.written)
     return summary
@@ -275,7 +268,7 @@ def _count_pipeline(pipeline, summary):
                       if n and event is not Event.FIRST}
 
 
-def _remove(path):
+def remove_output(path):
     try:
         os.remove(path)
     except OSError:
@@ -297,78 +290,3 @@ def odometry_for(params_path=None, method=IntegrationMethod.EULER,
                                     getattr(velocity_source, 'value', velocity_source)),
                                 initial_pose=initial_pose, publish_tf=publish_tf)
     return config, extrinsics
-
-
-def add_odometry_arguments(parser):
-    """--method, --params, --velocity-source, --initial-pose: how odometry is computed."""
-    parser.add_argument('--method', default='euler', type=str.lower,
-                        choices=[m.name.lower() for m in IntegrationMethod],
-                        help='integration method (default: euler, like the node)')
-    parser.add_argument('--params', metavar='params.yaml',
-                        help='robot parameters (the calibration output; default: nominal)')
-    parser.add_argument('--velocity-source', default='ticks',
-                        choices=[s.value for s in VelocitySource],
-                        help='wheel speeds from encoder ticks (default) or the rad/min field')
-    parser.add_argument('--initial-pose', nargs=3, type=float, metavar=('X', 'Y', 'THETA'),
-                        default=(0.0, 0.0, 0.0), help='initial pose (default: 0 0 0)')
-
-
-def odometry_from_arguments(args):
-    """(WheelOdometry, GroundTruthExtrinsics) from add_odometry_arguments' options."""
-    return odometry_for(args.params, IntegrationMethod.parse(args.method),
-                        args.velocity_source, Pose2D(*args.initial_pose))
-
-
-def _parser():
-    parser = argparse.ArgumentParser(
-        prog='odometry_from_bag',
-        description="The odometry node's outputs (/odom, /tf, /cmd_vel, /wheels_rpm, stamped "
-                    "like the node stamps them) computed over a bag without a ROS master, "
-                    "written with the input topics to OUT.bag.")
-    parser.add_argument('input', metavar='IN.bag',
-                        help='a bag with /wheel_states: ROS 1, or ROS 2 (a rosbag2 directory, '
-                             'a .mcap or .db3)')
-    parser.add_argument('--output', '-o', metavar='OUT.bag', required=True,
-                        help='bag to write (for a ROS 2 input: a new rosbag2 directory)')
-    parser.add_argument('--storage', choices=STORAGES,
-                        help="a ROS 2 output's storage (default: the input's)")
-    add_odometry_arguments(parser)
-    parser.add_argument('--wheel-topic', default=WHEEL_TOPIC,
-                        help='the JointState topic (default: %s)' % WHEEL_TOPIC)
-    parser.add_argument('--no-tf', action='store_true', help='do not write /tf')
-    return parser
-
-
-def main(argv=None):
-    parser = _parser()
-    args = parser.parse_args(argv)
-    try:
-        config, _ = odometry_from_arguments(args)
-        config = dataclasses.replace(config, publish_tf=not args.no_tf)
-        summary = odometry_from_bag(args.input, args.output, config, args.wheel_topic,
-                                    progress=ProgressLine, storage=args.storage)
-    except (ValueError, OSError) as error:  # CourseBagError, ParamsFileError are ValueErrors
-        parser.exit(2, 'odometry_from_bag: error: %s\n' % error)
-    except KeyboardInterrupt:
-        _remove(args.output)
-        parser.exit(130, 'odometry_from_bag: interrupted, %s removed\n' % args.output)
-    _print_summary(args, config, summary)
-
-
-def _print_summary(args, config, summary, stream=sys.stdout):
-    x, y, theta = summary.final_pose
-    stream.write('wrote %s: %d wheel messages -> %s; %d input messages copied; '
-                 '%s integration; final pose x=%.6f y=%.6f theta=%.6f\n'
-                 % (args.output, summary.wheel_messages,
-                    ', '.join('%d %s' % (n, topic) for topic, n in summary.written.items()),
-                    summary.copied, config.method.name, x, y, theta))
-    if summary.replaced:
-        stream.write('  %d input messages on the output topics were replaced\n'
-                     % summary.replaced)
-    if summary.malformed:
-        stream.write('  skipped %d wheel messages: they do not deserialise as '
-                     'sensor_msgs/JointState\n' % summary.malformed)
-    for reason, count in summary.skipped.items():
-        stream.write('  skipped %d wheel messages: %s\n' % (count, reason.value))
-    for event, count in summary.events.items():
-        stream.write('  %d times: %s\n' % (count, event.value))

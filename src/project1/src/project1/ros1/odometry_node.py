@@ -29,10 +29,11 @@ from project1.core.config import ConfigError, OdometryNodeConfig
 from project1.core.frames import yaw_from_quaternion
 from project1.ros1.master_watch import MasterWatch, wait_for_master
 from project1.ros1.odometry_messages import OdometryMessages, WheelSpeedMessage, stamp_ns, world_transform
+from project1.core.interface import NODE_NAME
 from project1.core.pipeline import OdometryPipeline
 from project1.ros1.ros_params import construct_node
 
-NODE_NAME = 'fw_omnidirectional_robot_node'
+
 SET_POSE_RESPONSE = 'a new pose has been set'
 # Messages per subscriber connection: a bag played at 200x makes a backlog of thousands,
 # and dropping any of them is what this node must not do (a full queue is a few tens of MB).

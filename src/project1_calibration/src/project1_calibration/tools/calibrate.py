@@ -16,8 +16,9 @@ import time
 
 import numpy as np
 
+from project1.core.interface import POSE_TOPIC, WHEEL_TOPIC
 from project1.evaluation import bag_evaluation
-from project1.bags.course import POSE_TOPIC, WHEEL_TOPIC, read_course_bag
+from project1.bags.course import read_course_bag
 from project1.bags.records import CourseBagError
 from project1.evaluation.bag_evaluation import METHOD_NAMES, odometry_label
 from project1.core.frames import GroundTruthExtrinsics

@@ -3,7 +3,7 @@
 
 Why: rospy runs a subscriber's callback in the thread that reads its socket, so that thread
 only queues and the socket is drained as fast as the interpreter allows; the work thread
-catches up after. A backlog (a bag played at 100x) then goes out at a steady pace that
+catches up after. A backlog (a bag played fast) then goes out at a steady pace that
 subscribers with small queues keep up with, instead of in bursts they would drop. After the
 work thread has waited for input it has ``credit`` seconds of updates in hand, so a short
 burst close to ``max_rate`` goes through at once rather than adding latency; a longer
@@ -17,8 +17,8 @@ import time
 # would cost more than the pacing saves).
 MIN_SLEEP = 0.005
 # s of updates in hand after waiting for input: a burst this long goes through at once.
-# Longer bursts overflow subscribers' queues of 100 at 20x; much shorter ones add latency
-# to an input close to max_rate (docs/benchmarks.md).
+# Longer bursts overflow subscribers' small queues; much shorter ones add latency to an input
+# close to max_rate (docs/decisions.md).
 CREDIT = 0.02
 
 

@@ -41,7 +41,7 @@ class IntegrationMethod(enum.IntEnum):
 
 def _advance(x, y, theta, dx_body, dy_body, heading, dtheta):
     """Moves by a body-frame displacement expressed at ``heading``."""
-    if isinstance(heading, (int, float)):  # a step of the node: math is 10x cheaper
+    if isinstance(heading, (int, float)):  # a step of the node: math beats numpy on scalars
         c = math.cos(heading)
         s = math.sin(heading)
     else:                           # whole trajectories at once (project1.evaluation.metrics)

@@ -31,8 +31,8 @@ from project1.core.odometry_noise import PoseCovariance
 from project1.core.stamps import seconds
 
 # A set_pose with the clock behind the data goes out this long after the last output: a
-# listener that holds stamps as float seconds (tf2's Python buffer; 238 ns apart at today's
-# epoch) must still tell it from that output's transform.
+# listener that holds stamps as float seconds (tf2's Python buffer) must still tell it from
+# that output's transform (docs/decisions.md).
 SET_POSE_AFTER_NS = 1000
 
 

@@ -1,26 +1,17 @@
 """ROS 2 bags (rosbag2: a directory with metadata.yaml and its .db3 or .mcap files, or a bare
-.mcap or .db3) through the one bag-reading path of project1.bags.ros1_bag, with the `rosbags`
-library (PyPI; pure Python, no ROS 2 needed) doing the storage and the CDR.
+.mcap or .db3) behind the ROS 1 reader's and writer's interfaces, with the `rosbags` library
+(PyPI; pure Python, no ROS 2 needed) doing the storage and the CDR.
 
-``Rosbag2Reader`` has RawBagReader's interface, and its messages carry ROS 1 serialised
-bytes (rosbags converts CDR to ROS 1 bytes directly, without decoding; a std_msgs/Header
-gets seq 0, which ROS 2 does not have) on
-Connections with ROS 1 type names ('sensor_msgs/JointState') and the md5sum of the ROS 1
-form of the bag's own definitions, so that everything downstream (bag_io, wire, the
-pipeline, the definition checks) is the ROS 1 path unchanged. A message is converted only
-when its ``data`` is read: a message that is only copied keeps its CDR bytes as they were.
+- ``Rosbag2Reader`` gives RawMessages of ROS 1 serialised bytes on Connections with ROS 1
+  type names and md5sums, so everything downstream is the ROS 1 path unchanged; a message is
+  converted only when its ``data`` is read (a ROS 2 Header has no seq: it reads as 0).
+- ``Rosbag2Writer`` writes a rosbag2 directory: a message read by Rosbag2Reader goes out with
+  its own CDR bytes, type and QoS; any other is converted from ROS 1, its ROS 2 type found
+  from its ROS 1 name ('project1/WheelSpeed' -> 'project1/msg/WheelSpeed') or the definition
+  its connection carries. Each type's definition goes into the bag.
 
-``Rosbag2Writer`` has BagWriter's interface (``write_all`` of RawMessages with ROS 1 bytes)
-and writes a rosbag2 directory: a message read by Rosbag2Reader goes out with its own CDR
-bytes, type and QoS; any other is converted from ROS 1 to CDR, its ROS 2 type found from its
-ROS 1 name ('project1/WheelSpeed' -> 'project1/msg/WheelSpeed') and, when the type store
-does not have it, from the ROS 1 definition its connection carries. Each type's definition
-goes into the bag (MCAP schema, sqlite3 message_definitions), so that readers without the
-package (ros2 bag, MCAP tools) decode it.
-
-rosbags is imported only here, only when a ROS 2 bag is opened: the ROS 1 paths never need
-it (nor Python 3.10, which it needs). Its absence is one CourseBagError line saying what to
-install. Messages come in the order rosbag2 stores them: by receive time, file after file.
+rosbags is imported only when a ROS 2 bag is opened; without it, one CourseBagError line
+says what to install. Messages come in rosbag2's order: by receive time, file after file.
 """
 
 import os

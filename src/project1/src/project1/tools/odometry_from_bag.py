@@ -29,7 +29,7 @@ def add_odometry_arguments(parser):
 
 
 def odometry_from_arguments(args):
-    """(WheelOdometry, GroundTruthExtrinsics) from add_odometry_arguments' options."""
+    """(OdometryNodeConfig, GroundTruthExtrinsics) from add_odometry_arguments' options."""
     return odometry_for(args.params, IntegrationMethod.parse(args.method),
                         args.velocity_source, Pose2D(*args.initial_pose))
 

@@ -35,6 +35,7 @@ import latency  # noqa: E402
 import offline_memory  # noqa: E402
 import offline_throughput  # noqa: E402
 import ros2_bags  # noqa: E402
+import stalled_subscriber_cost  # noqa: E402
 import results_doc  # noqa: E402
 
 REPO_ROOT = pathlib.Path(__file__).resolve().parent.parent
@@ -84,6 +85,13 @@ def _latency(work_dir):
     return latency.report_lines(latency.measure(port=next(PORTS), work_dir=latency_dir))
 
 
+def _stalled_subscriber_cost(_):
+    rounds, size, repeats, idle = 20000, 700, 3, 1.0
+    figures = stalled_subscriber_cost.measure(rounds, size, repeats,
+                                              stalled_subscriber_cost.BASELINE, idle)
+    return stalled_subscriber_cost.report_lines(figures, rounds, size, repeats, idle)
+
+
 def run_live(work_dir):
     """live_throughput's runs at LIVE_RATES: (report lines, the rates with every output)."""
     try:
@@ -118,6 +126,7 @@ BENCHMARKS = {
     'ros2_bags': lambda _: ros2_bags.report_lines(ros2_bags.measure()),
     'latency': _latency,
     'live_throughput': lambda work_dir: run_live(work_dir)[0],
+    'stalled_subscriber_cost': _stalled_subscriber_cost,
 }
 
 

@@ -1,6 +1,8 @@
 """project1.ros1.socket_writer: one thread sends many sockets' queues, in order, in few sends,
-and a socket that takes nothing stalls only itself."""
+and a socket that takes nothing stalls only itself, costs the others nothing per message and
+is not tried again until it can take more."""
 
+import collections
 import socket
 import struct
 import threading
@@ -20,6 +22,9 @@ class CountingSocket:
     def __init__(self, sock):
         self.sock = sock
         self.sends = 0
+
+    def fileno(self):
+        return self.sock.fileno()
 
     def send(self, data, flags=0):
         self.sends += 1
@@ -46,6 +51,28 @@ def wait_for_error(channel, timeout=5.0):
 
 def message(seq, size):
     return struct.pack('<I', seq) + b'x' * (size - 4)
+
+
+STALLING = 1 << 22   # one message more than a socket pair's buffers take
+
+
+def stalled_channel(writer, queue_size=0):
+    """(channel, its socket as the writer sees it, the other end): the writer has sent the
+    socket what its buffers take of a message of STALLING bytes, and the rest waits."""
+    near, far = socket.socketpair()
+    near.setsockopt(socket.SOL_SOCKET, socket.SO_SNDBUF, 4096)
+    far.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)
+    counted = CountingSocket(near)
+    channel = writer.channel(lambda: counted, queue_size=queue_size)
+    channel.write(message(0, STALLING))
+    deadline = time.monotonic() + 5
+    sent = -1
+    while sent != channel.sent_bytes or sent <= 0:   # until the socket takes no more
+        assert time.monotonic() < deadline
+        sent = channel.sent_bytes
+        time.sleep(0.05)
+    assert channel.sent_bytes < STALLING
+    return channel, counted, far
 
 
 def test_every_message_arrives_in_order_in_fewer_sends():
@@ -155,3 +182,72 @@ def test_a_socket_that_raises_anything_ends_its_channel_and_not_the_writer():
         broken.write(b'y')
     fine.write(b'still here')
     assert receive(far, 10) == b'still here'
+
+
+def test_a_full_queue_drops_its_oldest_in_constant_time_and_keeps_the_newest_in_order():
+    writer = SocketWriter()
+    channel, _, far = stalled_channel(writer, queue_size=1000)
+    for k in range(1, 5001):
+        channel.write(message(k, 8))
+    # a bounded deque drops on append; a list's del [0] moves every entry left, under the
+    # lock every publisher connection shares
+    assert isinstance(channel.queue, collections.deque)
+    assert channel.queue.maxlen == 1000
+    assert [struct.unpack_from('<I', m)[0] for m in channel.queue] == list(range(4001, 5001))
+    data = receive(far, STALLING + 8 * 1000, timeout=10)
+    assert struct.unpack_from('<I', data, 0)[0] == 0
+    assert [struct.unpack_from('<I', data, STALLING + 8 * k)[0] for k in range(1000)] == \
+        list(range(4001, 5001))
+
+
+def test_a_stalled_socket_is_not_tried_again_until_it_can_take_more():
+    writer = SocketWriter()
+    channel, stalled, far = stalled_channel(writer)
+    live_near, live_far = socket.socketpair()
+    live = writer.channel(lambda: live_near)
+    sends = stalled.sends
+    # half a second of messages to the other socket and to the stalled one: the writer,
+    # woken for each, leaves the stalled socket alone (a 2 ms retry loop: ~250 sends)
+    for k in range(100):
+        live.write(message(k, 8))
+        channel.write(message(k + 1, 8))
+        time.sleep(0.005)
+    assert receive(live_far, 800) == b''.join(message(k, 8) for k in range(100))
+    assert stalled.sends - sends <= 2
+    # once read, the socket can take more: the rest follows, then what was queued, in order
+    data = receive(far, STALLING + 800, timeout=10)
+    assert data == message(0, STALLING) + b''.join(message(k + 1, 8) for k in range(100))
+
+
+def test_a_stalled_socket_is_sent_the_rest_once_it_can_take_more_not_on_a_timer():
+    writer = SocketWriter(fallback_wait=60.0)
+    channel, _, far = stalled_channel(writer)
+    channel.write(message(1, 8))
+    started = time.monotonic()
+    assert receive(far, STALLING + 8, timeout=10) == message(0, STALLING) + message(1, 8)
+    assert time.monotonic() - started < 30
+
+
+def test_a_stalled_socket_without_fileno_is_tried_again_after_the_fallback_wait():
+    class Refusing:
+        """Takes one byte, then nothing for two tries, then all it is given."""
+
+        def __init__(self, sock):
+            self.sock = sock
+            self.sends = 0
+
+        def send(self, data, flags=0):
+            self.sends += 1
+            if self.sends == 1:
+                return self.sock.send(data[:1], flags)
+            if self.sends <= 3:
+                raise BlockingIOError()
+            return self.sock.send(data, flags)
+
+    writer = SocketWriter(fallback_wait=0.05)
+    near, far = socket.socketpair()
+    refusing = Refusing(near)
+    channel = writer.channel(lambda: refusing)
+    channel.write(b'whole message')
+    assert receive(far, 13) == b'whole message'
+    assert refusing.sends == 4

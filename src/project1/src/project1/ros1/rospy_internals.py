@@ -25,14 +25,18 @@ rospy offers no public way to do these things, which the odometry node needs:
    thread switches and four socket writes per subscriber. ``share_writer`` gives its
    publishers connections that project1.ros1.socket_writer sends: one thread for all, woken
    once for the four messages, which never blocks on a subscriber that does not read. The
-   order per connection, the queue bound and the errors raised to the publisher are as
-   rospy's; the connection relies on ``TCPROSTransport.socket`` and its cleanup callback.
+   order per connection, the queue bound, the errors raised to the publisher and the bus
+   statistics are as rospy's. This relies on ``_PublisherImpl.add_connection`` wrapping a
+   connection in a QueuedConnection only when its ``queue_size`` is set, on
+   ``TCPROSTransport.socket``, on rospy's topic chaining its cleanup callback before one
+   already set, and on the topic's statistics reading ``stat_bytes`` and ``stat_num_msg``.
 4. Register a node's topics and services again with a master that restarted under it:
    rospy registers once, at creation; its registration manager (``rospy.impl.registration``)
    is what would do it again.
 
-``missing()`` lists what of this has gone from the installed rospy; a unit test fails on it,
-and the node refuses to start without it rather than misbehave.
+``missing()`` lists what of this has gone from the installed rospy or no longer behaves so
+(3 is tried on a connection without a socket); a unit test fails on it, and the node refuses
+to start without it rather than misbehave.
 """
 
 import struct
@@ -115,8 +119,9 @@ class SharedWriterConnection:
         self._transport.close()
 
     @property
-    def stat_bytes(self):   # what rospy's bus statistics report (rosnode info)
-        return self._channel.sent_bytes
+    def stat_bytes(self):   # what rospy's bus statistics report (rosnode info): the
+        # handshake header the transport wrote, then what the writer sent
+        return self._transport.stat_bytes + self._channel.sent_bytes
 
     @property
     def stat_num_msg(self):
@@ -136,11 +141,12 @@ def _shared_writer():
 
 
 def share_writer(publisher):
-    """Gives ``publisher`` (a rospy.Publisher with a queue_size) connections that the one
-    shared writer sends (where the system has non-blocking sends; else rospy's own)."""
-    if not socket_writer.AVAILABLE:
-        return
+    """Gives ``publisher`` (a rospy.Publisher) connections that the one shared writer sends,
+    when it has a queue_size (else its publish() sends, as rospy's does) and where the
+    system has non-blocking sends (else rospy's own queues)."""
     impl = publisher.impl
+    if not socket_writer.AVAILABLE or impl.queue_size is None:
+        return
     queue_size, impl.queue_size = impl.queue_size, None  # rospy then adds them unwrapped
     add_connection = impl.add_connection
 
@@ -205,4 +211,45 @@ def missing():
             if owner is None or not hasattr(owner, name):
                 absent.append('%s.%s' % (getattr(owner, '__name__', type(owner).__name__),
                                          name))
+    if not absent:
+        try:
+            absent.extend(_publisher_connection_problems())
+        except Exception as error:  # rospy changed in a way the probe does not foresee
+            absent.append('a publisher connection as rospy makes it (%r)' % (error,))
     return absent
+
+
+PROBE_TOPIC = '/project1_rospy_internals_probe'
+
+
+def _publisher_connection_problems():
+    """What of 3 (above) rospy no longer does, tried on a publisher that no one knows of
+    (not registered) and a connection without a socket."""
+    from rospy.impl.tcpros_base import TCPROSTransport
+    from rospy.impl.tcpros_pubsub import TCPROSPub
+    from rospy.topics import _PublisherImpl
+    problems = []
+    impl = _PublisherImpl(PROBE_TOPIC, JointState)
+    try:
+        transport = TCPROSTransport(TCPROSPub(impl.resolved_name, JointState), PROBE_TOPIC)
+        transport.set_endpoint_id(PROBE_TOPIC)
+        if getattr(transport, 'socket', False) is not None:
+            problems.append('TCPROSTransport.socket (None until connected)')
+        closed = []
+        transport.set_cleanup_callback(closed.append)   # as SharedWriterConnection does
+        impl.queue_size = None
+        impl.add_connection(transport)
+        if impl.connections != [transport]:
+            problems.append('_PublisherImpl.add_connection adding a connection unwrapped '
+                            'when queue_size is None')
+        transport.stat_bytes, transport.stat_num_msg = 12345, 67
+        if [stats[1:3] for stats in impl.get_stats()[2]] != [(12345, 67)]:
+            problems.append("_PublisherImpl.get_stats reading its connections' stat_bytes "
+                            'and stat_num_msg')
+        transport.close()
+        if impl.connections or closed != [transport]:
+            problems.append('TCPROSTransport.close running the topic\'s cleanup callback '
+                            'and the one set before')
+    finally:
+        impl.close()
+    return problems

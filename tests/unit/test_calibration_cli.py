@@ -13,13 +13,17 @@ import yaml
 from conftest import course_bag, run_main, split_progress
 from project1.tools import evaluate
 from project1.bags.course import read_course_bag, write_course_bag
+from project1.core.frames import GroundTruthExtrinsics
 from project1.core.integration import IntegrationMethod
 from project1.core.kinematics import RobotGeometry
 from project1.core.odometry_noise import OdometryNoise
 from project1.core.params_file import load_params_file
 from project1.sim.simulator import SimulationConfig, simulate
+from project1_calibration import report
 from project1_calibration.fit import CALIBRATED, NOMINAL, calibrate, comparison, \
     prepare_course
+from project1_calibration.holdout import RecordingSpread
+from project1_calibration.noise import calibration_noise
 from project1_calibration.tools.calibrate import calibrate_main
 from test_calibration_batch import TRUE_EXTRINSICS, TRUE_GEOMETRY
 from test_evaluate_cli import table
@@ -194,6 +198,31 @@ def test_too_little_motion(sim_bags, tmp_path, capsys):
     assert err.startswith('calibrate: nothing could be estimated')
     assert 'too little wheel motion' in err and 'Traceback' not in err
     assert not output.exists()
+
+
+def test_the_report_is_lines_from_the_library(sim_bags, tmp_path, capsys):
+    """project1_calibration.report returns the report's lines and the params file's header,
+    printing nothing itself; the command prints exactly them."""
+    bag = sim_bags[1]
+    result = calibrate([prepare_course(read_course_bag(bag), bag.name)])
+    noise = calibration_noise(result)
+    lines = report.calibration_report(result, comparison(result), RobotGeometry(),
+                                      GroundTruthExtrinsics()) + report.noise_report(noise)
+    comment = report.params_comment(result, noise)
+    assert comment.startswith('robot parameters calibrated by: rosrun project1_calibration '
+                              'calibrate rotate.bag\nestimated: ')
+    assert 'half_size_sum' not in comment and report.params_noise(noise) == noise.fit.noise
+    not_made = RecordingSpread.not_made(2, 'rotate.bag: cannot be cut (why)')
+    assert report.spread_lines(not_made) == [
+        'rec. 1-sigma (between recordings): not computed: rotate.bag: cannot be cut (why)']
+    assert '1-sigma between recordings' not in report.params_comment(result, noise, not_made)
+    assert capsys.readouterr().out == ''
+    output = tmp_path / 'p.yaml'
+    status = run_main(calibrate_main, [bag, '--output', output, '--spread-parts', '0'])
+    out = capsys.readouterr().out
+    assert status == 0
+    assert out.startswith('\n'.join(lines) + '\n\ncalibrated 1 bag(s) in ')
+    assert ''.join('# %s\n' % line for line in comment.splitlines()) in output.read_text()
 
 
 @pytest.mark.parametrize('problem, argv, message', [

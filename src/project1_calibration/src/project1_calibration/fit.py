@@ -1,32 +1,24 @@
 """The batch calibrator: robot parameters and ground-truth extrinsics from bags (no ROS).
 
-From ticks and ground truth only r/N and l+w are identifiable; N is separable only through
-the rad/min field (docs/robot_and_data.md, What the data determine). Hence:
+``calibrate(courses)`` gives a CalibrationResult (CalibrationError when nothing can be
+estimated); a Course is a bag prepared by ``prepare_course``, with a note for everything
+left out. From ticks and ground truth only r/N and l+w are identifiable, N only through the
+rad/min field (docs/robot_and_data.md, What the data determine). Hence:
 
-1. N from encoder ticks against the rad/min field, over all wheels and bags: tick counts
-   and rpm integrals over windows of ``CPR_WINDOW`` seconds, a ratio of sums after a
-   median/MAD outlier cut. The field lags the ticks (~60 ms) but the window sums telescope,
-   so the lag cancels.
-2. Nonlinear least-squares fits (scipy least_squares, soft-L1 loss) of the odometry to the
-   ground truth, jointly over all bags, over windows of the bags, each aligned on its own
-   first ground-truth pose; the residuals are project1.evaluation.metrics's errors, so a window's
-   fit minimises what the evaluation reports on that window:
-   a. the ground-truth extrinsics (marker x, y in base_link, yaw offset, time offset) over
-      windows of ``WINDOW`` seconds: there they show directly (the direction of motion
-      against the marker's yaw, the lever arm in turns, the timing of every start and
-      stop), and no drift builds up that they could absorb (fitted over whole bags, they
-      absorb it: docs/benchmarks.md, History).
+1. N from encoder ticks against the rad/min field over all wheels and bags
+   (``estimate_encoder_cpr``: sums over windows of ``CPR_WINDOW`` s, the field's lag
+   fitted, outliers cut).
+2. Robust nonlinear least squares of the odometry against the ground truth, jointly over
+   all bags, over windows each aligned on its own first ground-truth pose; the residuals
+   are project1.evaluation.metrics's errors:
+   a. the extrinsics (marker x, y in base_link, yaw offset, time offset) over windows of
+      ``WINDOW`` s;
    b. r (N fixed at its estimate) and l+w, the extrinsics fixed, over windows of
-      ``SCALE_WINDOW`` seconds starting every ``SCALE_WINDOW_STEP`` seconds (so that every
-      turn is seen whole, whatever the cut): a window's distances show r and its turns
-      l+w, while the yaw the wheels do not see (the real robot turns by ~0.02 rad per metre
-      sideways) has no time to bend the path. Over whole bags r and l+w absorb that bending
-      and depend on the bag; over windows they agree between the bags and with three local
-      measurements of the same bags: rest-to-rest distances of bag1, the heading change
-      across bag2's turns and the per-step running estimators (README, Calibration).
+      ``SCALE_WINDOW`` s starting every ``SCALE_WINDOW_STEP`` s.
 
-Parameters the data cannot determine (too little translation or rotation, no rad/min
-field, no ground truth) are held at their nominal (or given) values, with the reason.
+A parameter the data cannot determine (too little translation or rotation, no rad/min
+field, no ground truth, ``hold``) keeps its nominal (or given) value, with the reason.
+``comparison`` gives the errors against the ground truth with nominal and calibrated values.
 """
 
 import math
@@ -36,12 +28,13 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 from scipy.optimize import least_squares
 
-from project1.evaluation.metrics import (EvaluationError, GroundTruthMatch, WheelSteps, coarse_samples,
-                                 evaluate, ground_truth_samples, increasing_stamps,
-                                 odometry_trajectory, travelled_distance)
 from project1.core.frames import GroundTruthExtrinsics
 from project1.core.integration import IntegrationMethod
 from project1.core.kinematics import SECONDS_PER_MINUTE, TWO_PI, RobotGeometry
+from project1.evaluation.metrics import (EvaluationError, GroundTruthMatch, WheelSteps,
+                                         coarse_samples, evaluate, ground_truth_samples,
+                                         increasing_stamps, odometry_trajectory,
+                                         travelled_distance)
 
 CPR_WINDOW = 1.0          # s per tick/rpm window
 CPR_MIN_RPM = 100.0       # rad/min: slower windows say little about N
@@ -116,7 +109,7 @@ class Course:
 
 
 def prepare_course(data, name=None):
-    """Course from bag_io.CourseData, with a note for everything left out."""
+    """Course from project1.bags.course.CourseData, with a note for everything left out."""
     name = name or data.path
     wheels = data.wheels
     notes = ['%d wheel message(s) skipped: %s' % (count, reason)

@@ -1,25 +1,15 @@
 """The odometry's noise model estimated from the ground truth, and how honest it is (no ROS).
 
-The errors are measured as amcl sees the odometry: at its filter updates (the odometry moved
-``AMCL_UPDATE_MIN_D`` along x or y of odom, or turned ``AMCL_UPDATE_MIN_A``, since the last
-one), the odometry's motion since the last update is compared with the ground truth's, both
-in the frame of their own pose at the last update: the error along the direction of travel,
-across it, and in heading. Updates begin and end on usable ground-truth samples (held poses
-are left out: while OptiTrack repeats a lost marker's pose, the truth would seem to stand
-still and the odometry to run ahead).
-
-The ground truth has noise of its own (OptiTrack's yaw scatters by 0.01-0.02 rad a sample, as
-much as the odometry's heading drifts in 0.2 m), and its share is part of every variance
-fitted and checked, so that the model keeps the odometry's part only. The yaw's is measured
-twice, and the larger figure kept: from the second differences of consecutive samples, and
-at the updates' own scale (endpoint_yaw_variance), where noise at an update's end is shared
-with the next update and an error that accumulates is not. OptiTrack's noise is correlated
-from one 100 Hz sample to the next, so the first figure misses part of it (bag2: 0.010 rad
-from consecutive samples, 0.015 rad from the updates, 0.016 rad while the robot stands).
-
-``fit_noise`` is a maximum-likelihood fit (Fisher scoring) of
-project1.core.odometry_noise.OdometryNoise to the updates; ``normalised_rms`` and
-``ellipse_consistency`` are the checks, on data it was not fitted to (``estimate_noise``).
+- ``amcl_updates``: the odometry's errors as amcl sees them, at its filter updates (moved
+  ``AMCL_UPDATE_MIN_D`` along x or y of odom, or turned ``AMCL_UPDATE_MIN_A``): the motion
+  since the last update against the ground truth's, along the direction of travel, across it
+  and in heading. Updates begin and end on usable ground-truth samples.
+- ``ground_truth_noise``: the ground truth's own noise, a part of every variance fitted and
+  checked, so that the model keeps the odometry's part only.
+- ``fit_noise``: the maximum-likelihood project1.core.odometry_noise.OdometryNoise of the
+  updates, a term they cannot show held at ``DEFAULT_NOISE``.
+- ``normalised_rms`` and ``ellipse_consistency``: the checks; ``estimate_noise`` makes them on
+  held-out parts of the bags and says why where it cannot (``NoiseEstimate.skipped``).
 """
 
 import math
@@ -28,12 +18,14 @@ from dataclasses import dataclass, field, fields, replace
 import numpy as np
 from scipy.optimize import nnls
 
-from project1.evaluation.metrics import evaluate, odometry_trajectory
+from project1.core.config import DEFAULT_POSE_COVARIANCE
 from project1.core.integration import IntegrationMethod, wrap_angle
-from project1.core.odometry_noise import (AMCL_UPDATE_MIN_A, AMCL_UPDATE_MIN_D, OdometryNoise,
-                                     PoseCovariance, amcl_update_sigmas)
+from project1.core.odometry_noise import (AMCL_DEFAULT_ALPHAS, AMCL_UPDATE_MIN_A,
+                                          AMCL_UPDATE_MIN_D, OdometryNoise, PoseCovariance,
+                                          amcl_update_sigmas)
+from project1.evaluation.metrics import EvaluationError, evaluate, odometry_trajectory
 
-from project1_calibration.holdout import course_parts
+from project1_calibration.holdout import CutError, course_parts
 
 METHOD = IntegrationMethod.RK
 MAX_UPDATE_GAP = 0.25        # s: an update's end sample at most this long after the trigger
@@ -46,7 +38,7 @@ TURNING_UPDATE = 0.5 * AMCL_UPDATE_MIN_A  # rad: an update that says something p
 CHI2_95_2D = 5.991464547107979            # 95 % quantile of chi-square with 2 degrees of freedom
 
 # Kept for a term the data cannot show (too few updates that move or turn; no ground truth):
-# bag1 + bag2's estimate, rounded (README, Odometry noise).
+# the course bags' estimate, rounded.
 DEFAULT_NOISE = OdometryNoise(along_variance_per_metre=2e-4, across_variance_per_metre=3e-5,
                               heading_variance_per_metre=2e-4,
                               heading_variance_per_radian=4e-4,
@@ -64,7 +56,8 @@ class GroundTruthNoise:
 
 def sample_noise(samples):
     """GroundTruthNoise from the second differences of consecutive samples (the motion's
-    share is ~1e-4 of it at 100 Hz), or zeros when too few samples are close together."""
+    share of them is negligible at the ground truth's rate), or zeros when too few samples
+    are close together."""
     stamps = samples.stamps
     close = np.flatnonzero((np.diff(stamps[:-1]) < NOISE_SAMPLE_SPACING)
                            & (np.diff(stamps[1:]) < NOISE_SAMPLE_SPACING))
@@ -84,10 +77,7 @@ def endpoint_yaw_variance(updates):
     MIN_FOLLOWING_UPDATES updates that follow another. Single updates and pairs of
     consecutive ones each have the heading-error variance their path gives the model's
     terms plus twice the noise at their two ends, whatever their length: the terms and that
-    noise are fitted together (_fisher_scoring), and the noise kept. (Longer runs would
-    weigh in the slow heading drifts the model does not describe: on the simulator, runs of
-    up to 4 or 8 updates read the slip's heading term 25-29 % low, single updates and pairs
-    within 8 %.)"""
+    noise are fitted together (_fisher_scoring), and the noise kept."""
     follows = np.flatnonzero(updates.follows)
     if len(follows) < MIN_FOLLOWING_UPDATES:
         return None
@@ -103,7 +93,8 @@ def endpoint_yaw_variance(updates):
 
 def ground_truth_noise(samples, updates=None):
     """sample_noise(samples), its yaw variance raised to endpoint_yaw_variance(updates)
-    where that is larger."""
+    where that is larger (consecutive samples share part of their noise, which their second
+    differences miss)."""
     noise = sample_noise(samples)
     yaw = endpoint_yaw_variance(updates) if updates is not None else None
     if yaw is None or yaw <= noise.yaw_variance:
@@ -377,6 +368,11 @@ def diagonal_sigmas(diagonal, updates):
             np.full(n, math.sqrt(2.0 * diagonal[5])))
 
 
+class CheckError(ValueError):
+    """A check of the noise model that cannot be made on these data; the message says why
+    in one line."""
+
+
 @dataclass
 class EllipseCheck:
     inside: float        # share of ground-truth positions inside the 95 % ellipse
@@ -408,9 +404,18 @@ def ellipse_consistency(course, geometry, extrinsics, noise=None, diagonal=None,
     """EllipseCheck of the position covariance gained since the start of a Course (the
     model's, or a fixed ``diagonal``'s) against the errors of the odometry aligned on the
     first ground-truth pose, as the evaluation aligns it; the ground truth's own noise is
-    added to every ellipse."""
+    added to every ellipse. CheckError, naming the course, when it cannot be made (fewer
+    than two wheel messages, no ground truth inside the odometry's time span)."""
+    if len(course.stamps) < 2:
+        raise CheckError('%s: no ellipse check: %d wheel message(s), need two'
+                         % (course.name, len(course.stamps)))
+    if course.ground_truth is None:
+        raise CheckError('%s: no ellipse check: no ground truth' % course.name)
     trajectory = odometry_trajectory(course.stamps, course.ticks, geometry, METHOD)
-    evaluation = evaluate(trajectory, course.ground_truth, extrinsics)
+    try:
+        evaluation = evaluate(trajectory, course.ground_truth, extrinsics)
+    except EvaluationError as error:
+        raise CheckError('%s: no ellipse check: %s' % (course.name, error))
     if truth is None:
         truth = ground_truth_noise(course.ground_truth,
                                    amcl_updates(course, geometry, extrinsics))
@@ -448,6 +453,10 @@ def ellipse_consistency(course, geometry, extrinsics, noise=None, diagonal=None,
 # --- the estimate calibrate reports ---------------------------------------------------------
 
 HOLDOUT_PARTS = (2, 3)   # each bag cut at standstills into halves, then thirds
+# What the noise model is checked against, side by side with it: (label, amcl alphas or
+# None, fixed pose covariance diagonal or None).
+ALTERNATIVES = (("amcl's default alphas (0.2)", AMCL_DEFAULT_ALPHAS, None),
+                ('fixed diagonal (1e-3 m^2, 1e-2 rad^2)', None, DEFAULT_POSE_COVARIANCE))
 
 
 @dataclass
@@ -468,7 +477,7 @@ class NoiseEstimate:
     truth: dict                                     # bag -> its GroundTruthNoise
     holdout: dict = field(default_factory=dict)     # parts -> [Consistency] (model first)
     holdout_updates: dict = field(default_factory=dict)  # parts -> updates checked
-    notes: list = field(default_factory=list)
+    skipped: dict = field(default_factory=dict)     # parts -> why that check was not made
 
 
 def _pooled(checks):
@@ -480,13 +489,55 @@ def _pooled(checks):
     return inside, sigma / error if error > 0 else float('inf')
 
 
+def holdout_checks(courses, parts, geometry, extrinsics, truth, alternatives=()):
+    """([Consistency], amcl updates checked): each course cut at standstills into ``parts``,
+    every piece checked with the model fitted to all the others (and with each of
+    ``alternatives``, see estimate_noise); ``truth``: course name -> its GroundTruthNoise.
+    CutError or CheckError when the check cannot be made."""
+    pieces = [course_parts(c, parts) for c in courses]
+    flat = [(k, piece) for k, bag in enumerate(pieces) for piece in bag]
+    piece_updates = [amcl_updates(piece, geometry, extrinsics, truth[courses[k].name])
+                     for k, piece in flat]
+    checked = sum(len(u) for u in piece_updates)
+    if not checked:
+        raise CheckError('no amcl update (%g m or %.2f rad) in any of the %d parts'
+                         % (AMCL_UPDATE_MIN_D, AMCL_UPDATE_MIN_A, len(flat)))
+    checks = {'model': ([], []), **{label: ([], []) for label, _, _ in alternatives}}
+    for index, (k, piece) in enumerate(flat):
+        rest = AmclUpdates.concatenate(u for j, u in enumerate(piece_updates) if j != index)
+        model = fit_noise(rest).noise
+        held_out = piece_updates[index]
+        noise_truth = truth[courses[k].name]
+        checks['model'][0].append((model_sigmas(model, held_out), held_out))
+        checks['model'][1].append(ellipse_consistency(piece, geometry, extrinsics, model,
+                                                      truth=noise_truth))
+        for label, alphas, diagonal in alternatives:
+            if alphas is not None:
+                sigmas = alpha_sigmas(alphas, held_out)
+                ellipse = ellipse_consistency(piece, geometry, extrinsics,
+                                              OdometryNoise.from_amcl_alphas(alphas),
+                                              truth=noise_truth)
+            else:
+                sigmas = diagonal_sigmas(diagonal, held_out)
+                ellipse = ellipse_consistency(piece, geometry, extrinsics,
+                                              diagonal=diagonal, truth=noise_truth)
+            checks[label][0].append((sigmas, held_out))
+            checks[label][1].append(ellipse)
+    results = []
+    for label, (update_checks, ellipses) in checks.items():
+        pooled = AmclUpdates.concatenate(u for _, u in update_checks)
+        sigmas = tuple(np.concatenate([s[i] for s, _ in update_checks]) for i in range(3))
+        inside, ratio = _pooled(ellipses)
+        results.append(Consistency(label, normalised_rms(sigmas, pooled), inside, ratio))
+    return results, checked
+
+
 def estimate_noise(courses, geometry, extrinsics, alternatives=()):
     """NoiseEstimate of the courses with ground truth, with the calibrated geometry and
     extrinsics: the model from all of them, each bag's own (and the 1-sigma spread between
-    them), and the held-out checks: each bag cut at standstills into halves, then thirds,
-    every piece checked with the model fitted to all the others. ``alternatives``: (label,
-    alphas or None, diagonal or None) checked on the same pieces (amcl's defaults, the
-    fixed diagonal)."""
+    them), and the held-out checks (holdout_checks) in each of HOLDOUT_PARTS; a check that
+    cannot be made is left out, and ``skipped`` says why. ``alternatives``: (label, alphas
+    or None, diagonal or None) checked on the same pieces."""
     with_truth = [c for c in courses if c.ground_truth is not None]
     updates = {c.name: amcl_updates(c, geometry, extrinsics) for c in with_truth}
     truth = {c.name: ground_truth_noise(c.ground_truth, updates[c.name]) for c in with_truth}
@@ -499,40 +550,19 @@ def estimate_noise(courses, geometry, extrinsics, alternatives=()):
     estimate = NoiseEstimate(fit, per_bag, spread, truth)
     for parts in HOLDOUT_PARTS:
         try:
-            pieces = [course_parts(c, parts) for c in with_truth]
-        except ValueError as error:
-            estimate.notes.append('no held-out check in %d parts: %s' % (parts, error))
+            results, checked = holdout_checks(with_truth, parts, geometry, extrinsics, truth,
+                                              alternatives)
+        except (CutError, CheckError) as error:
+            estimate.skipped[parts] = ' '.join(str(error).split())
             continue
-        flat = [(k, piece) for k, bag in enumerate(pieces) for piece in bag]
-        piece_updates = [amcl_updates(piece, geometry, extrinsics, truth[with_truth[k].name])
-                         for k, piece in flat]
-        checks = {'model': ([], []), **{label: ([], []) for label, _, _ in alternatives}}
-        for index, (k, piece) in enumerate(flat):
-            rest = AmclUpdates.concatenate(u for j, u in enumerate(piece_updates) if j != index)
-            model = fit_noise(rest).noise
-            held_out = piece_updates[index]
-            noise_truth = truth[with_truth[k].name]
-            checks['model'][0].append((model_sigmas(model, held_out), held_out))
-            checks['model'][1].append(ellipse_consistency(piece, geometry, extrinsics, model,
-                                                          truth=noise_truth))
-            for label, alphas, diagonal in alternatives:
-                if alphas is not None:
-                    sigmas = alpha_sigmas(alphas, held_out)
-                    ellipse = ellipse_consistency(piece, geometry, extrinsics,
-                                                  OdometryNoise.from_amcl_alphas(alphas),
-                                                  truth=noise_truth)
-                else:
-                    sigmas = diagonal_sigmas(diagonal, held_out)
-                    ellipse = ellipse_consistency(piece, geometry, extrinsics,
-                                                  diagonal=diagonal, truth=noise_truth)
-                checks[label][0].append((sigmas, held_out))
-                checks[label][1].append(ellipse)
-        results = []
-        for label, (update_checks, ellipses) in checks.items():
-            pooled = AmclUpdates.concatenate(u for _, u in update_checks)
-            sigmas = tuple(np.concatenate([s[i] for s, _ in update_checks]) for i in range(3))
-            inside, ratio = _pooled(ellipses)
-            results.append(Consistency(label, normalised_rms(sigmas, pooled), inside, ratio))
         estimate.holdout[parts] = results
-        estimate.holdout_updates[parts] = sum(len(u) for u in piece_updates)
+        estimate.holdout_updates[parts] = checked
     return estimate
+
+
+def calibration_noise(result, alternatives=ALTERNATIVES):
+    """estimate_noise of a fit.CalibrationResult's courses with its geometry and extrinsics
+    (checked against ``alternatives``), or None when no course has ground truth."""
+    if not any(course.ground_truth is not None for course in result.courses):
+        return None
+    return estimate_noise(result.courses, result.geometry, result.extrinsics, alternatives)

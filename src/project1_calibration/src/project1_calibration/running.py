@@ -1,10 +1,10 @@
 """Running estimates of N, r and l+w from synchronised wheel/ground-truth pairs (no ROS).
 
-The original calibration node's estimators, with its formulas (seed document) done right:
+``RunningCalibration.update`` takes one pair at a time; ``estimates`` gives the
+RunningEstimates so far (NaN until MIN_STEPS informative steps):
 
 - N = dticks/dt * 2*pi*60 / rpm: as a ratio of sums over all informative steps and wheels
-  (sum of |ticks| against the sum of |rpm * dt|), which a noisy rpm cannot bias the way
-  an average of per-step ratios is biased;
+  (sum of |ticks| against the sum of |rpm * dt|);
 - r from the body velocity against the wheel speeds (R = 4 Vx / (sum of u)), and l+w from
   the turn rate (omega = r / (4 (l+w)) * (-u_fl + u_fr - u_rl + u_rr)), both as running
   least squares through the origin of the ground truth's twist against the twist
@@ -13,8 +13,7 @@ The original calibration node's estimators, with its formulas (seed document) do
   data determine); r is that times the running N.
 - the body velocities from the ground truth are differences of two poses (the base pose
   under the marker, through the extrinsics) over at least ``min_interval`` seconds, rotated
-  into the body frame at the mid heading, the yaw difference wrapped. The original's radius
-  estimates (0.021-0.044 m) came from wrong body velocities.
+  into the body frame at the mid heading, the yaw difference wrapped.
 
 A step is rejected, with a reason, when it carries no information (the ground truth holds
 a repeated pose, a dropout longer than ``max_interval``, a malformed wheel message, stamps

@@ -163,11 +163,11 @@ def test_invalid_settings(option, value):
         RunningCalibration(min_interval=0.5, max_interval=0.2)
 
 
-# The node's check of ~output at start-up (project1_calibration.ros1.node imports rospy, but the
-# check is a plain function of the value).
+# The node's check of ~output at start-up (project1_calibration.parameters, no rospy: a plain
+# function of the value).
 
 def test_output_path_that_can_be_written(tmp_path, monkeypatch):
-    from project1_calibration.ros1.node import writable_output
+    from project1_calibration.parameters import writable_output
     new = tmp_path / 'new.yaml'
     assert writable_output('~output', str(new)) == str(new)
     assert not new.exists()  # checking writes nothing
@@ -181,7 +181,7 @@ def test_output_path_that_can_be_written(tmp_path, monkeypatch):
 
 def test_output_path_that_cannot_be_written(tmp_path):
     from project1.ros1.ros_params import ConfigError
-    from project1_calibration.ros1.node import writable_output
+    from project1_calibration.parameters import writable_output
     missing = str(tmp_path / 'nonexistent_dir' / 'x.yaml')
     for value, message in ((missing, "a file in an existing directory, got '%s'" % missing),
                            (str(tmp_path), "a file path, not a directory, got '%s'" % tmp_path),
@@ -194,7 +194,7 @@ def test_output_path_that_cannot_be_written(tmp_path):
 @pytest.mark.skipif(os.geteuid() == 0, reason='root may write into a read-only directory')
 def test_output_in_a_read_only_directory(tmp_path):
     from project1.ros1.ros_params import ConfigError
-    from project1_calibration.ros1.node import writable_output
+    from project1_calibration.parameters import writable_output
     locked = tmp_path / 'locked'
     locked.mkdir()
     (locked / 'old.yaml').write_text('old estimates\n')

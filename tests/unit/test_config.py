@@ -1,16 +1,18 @@
 """The odometry node's configuration (project1.core.config) built from a dict, without a master:
-every parameter read, checked, and refused in one form naming it."""
+every parameter read through its definition (project1.core.parameters), checked, and refused
+in one form naming it."""
 
 import math
 
 import pytest
 
-from project1.core.config import ConfigError, OdometryNodeConfig, ParamReader, boolean, \
-    covariance_diagonal, finite_number, joint_names
+from project1.core.config import ConfigError, OdometryNodeConfig, boolean, finite_number
 from project1.core.frames import GroundTruthExtrinsics
 from project1.core.integration import IntegrationMethod
 from project1.core.kinematics import WHEELS, RobotGeometry
 from project1.core.odometry import Pose2D, VelocitySource
+from project1.core.parameters import ODOMETRY_NODE_PARAMETERS, find, read_parameters
+from project1_calibration.parameters import CALIBRATION_NODE_PARAMETERS
 
 
 def server(values):
@@ -168,12 +170,14 @@ def test_numbers_out_of_range_are_refused_in_one_form(options, value, expected):
 
 
 def test_checks_of_single_values():
+    joint_names = find(ODOMETRY_NODE_PARAMETERS, '~wheel_names').checked
+    covariance_diagonal = find(ODOMETRY_NODE_PARAMETERS, '~pose_covariance_diagonal').checked
     assert boolean('~b', True) is True and boolean('~b', False) is False
-    assert joint_names('~j', ['a', 'b', 'c', 'd']) == ('a', 'b', 'c', 'd')
-    assert covariance_diagonal('~c', (1, 2, 3, 4, 5, 6)) == (1.0, 2.0, 3.0, 4.0, 5.0, 6.0)
+    assert joint_names(['a', 'b', 'c', 'd'], '~j') == ('a', 'b', 'c', 'd')
+    assert covariance_diagonal((1, 2, 3, 4, 5, 6), '~c') == (1.0, 2.0, 3.0, 4.0, 5.0, 6.0)
     with pytest.raises(ConfigError, match="^~c must be a list of six finite positive "
                                           "variances, got 'abcdef'$"):
-        covariance_diagonal('~c', 'abcdef')
+        covariance_diagonal('abcdef', '~c')
 
 
 def test_the_reader_reads_through_the_given_lookup():
@@ -183,7 +187,6 @@ def test_the_reader_reads_through_the_given_lookup():
         asked.append(name)
         return {'~min_rpm': 50}.get(name, default)
 
-    read = ParamReader(get_param)
-    assert read.number('~min_rpm', 100.0, positive=True) == 50.0
-    assert read.number('~min_speed', 0.03, positive=True) == 0.03
-    assert asked == ['~min_rpm', '~min_speed']
+    limits = [p for p in CALIBRATION_NODE_PARAMETERS if p.name in ('~min_rpm', '~min_speed')]
+    assert read_parameters(limits, get_param) == {'~min_speed': 0.03, '~min_rpm': 50.0}
+    assert asked == ['~min_speed', '~min_rpm']

@@ -1,16 +1,22 @@
-"""The nodes' parameters through rospy (project1.ros1.ros_params), without a ROS master: rospy's
-get_param and logfatal are replaced by a dict and a list. The checks themselves are
-tests/unit/test_config.py's."""
+"""The nodes' parameters through rospy, without a ROS master: rospy's get_param and logfatal
+are replaced by a dict and a list. A node's configuration reads rospy.get_param through the
+parameters' definitions, and construct_node (project1.ros1.ros_params) turns a refusal into
+one fatal line and exit status 2. The checks themselves are tests/unit/test_config.py's."""
 
 import math
 
 import pytest
 
-from project1.ros1 import ros_params
+from project1.core.config import OdometryNodeConfig
 from project1.core.frames import GroundTruthExtrinsics
 from project1.core.kinematics import WHEELS, RobotGeometry
-from project1.ros1.ros_params import ConfigError, construct_node, number_param, robot_params, \
-    wheel_names_param
+from project1.ros1 import ros_params
+from project1.ros1.ros_params import ConfigError, construct_node
+from project1_calibration.parameters import CalibrationNodeConfig
+
+
+def calibration_config():
+    return CalibrationNodeConfig.from_params(ros_params.rospy.get_param)
 
 
 @pytest.fixture
@@ -28,28 +34,26 @@ def params(monkeypatch):
 
 
 def test_parameters_are_read_and_checked(params):
-    params.update({'~max_dt': 2, 'initial_x': 'one'})
-    assert number_param('~max_dt', 1.0) == 2.0
-    assert number_param('~min_rpm', 100) == 100.0  # not set: the default
+    params.update({'~max_dt': 2, '~queue_size': 7.0})
+    assert OdometryNodeConfig.from_params(ros_params.rospy.get_param).max_dt == 2.0
+    config = calibration_config()
+    assert config.min_rpm == 100.0  # not set: the default
+    assert config.queue_size == 7 and isinstance(config.queue_size, int)
+    assert config.wheel_names == WHEELS
+    params['initial_x'] = 'one'
     with pytest.raises(ConfigError, match="initial_x must be a finite number, got 'one'"):
-        number_param('initial_x', 0.0)
-    params['~queue_size'] = 7.0
-    assert number_param('~queue_size', 100, minimum=1, whole=True) == 7
-    with pytest.raises(ConfigError, match='^~max_dt must be a finite positive number of at '
-                                          'least 3, got 2$'):
-        number_param('~max_dt', 1.0, minimum=3, positive=True)
-    assert wheel_names_param() == WHEELS
+        OdometryNodeConfig.from_params(ros_params.rospy.get_param)
     params['~wheel_names'] = 'a'
     with pytest.raises(ConfigError, match=r"^~wheel_names must be .* got 'a'$"):
-        wheel_names_param()
+        calibration_config()
 
 
 def test_robot_parameters_with_nominal_values_for_those_not_set(params):
     params.update({'~wheel_radius': 0.0674, '~ground_truth': {'marker_x': 0.03},
                    '~max_dt': 1.0})  # a node parameter, not a robot key: not passed on
-    geometry, extrinsics = robot_params()
-    assert geometry == RobotGeometry(wheel_radius=0.0674)
-    assert extrinsics == GroundTruthExtrinsics(marker_x=0.03)
+    config = calibration_config()
+    assert config.nominal == RobotGeometry(wheel_radius=0.0674)
+    assert config.extrinsics == GroundTruthExtrinsics(marker_x=0.03)
 
 
 @pytest.mark.parametrize('private, words', [
@@ -60,7 +64,7 @@ def test_robot_parameters_with_nominal_values_for_those_not_set(params):
 def test_bad_robot_parameters_are_config_errors(params, private, words):
     params.update(private)
     with pytest.raises(ConfigError, match=words):
-        robot_params()
+        calibration_config()
 
 
 def test_construct_node_turns_a_config_error_into_one_fatal_line_and_exit_2(monkeypatch):
@@ -94,9 +98,17 @@ WHEEL_NAMES_MESSAGE = ('~wheel_names must be four distinct joint names (of front
     ('~wheel_names', ['a', 'b', 'a', 'c'], WHEEL_NAMES_MESSAGE % ['a', 'b', 'a', 'c']),
     ('~wheel_names', ['a', 'b', 'c'], WHEEL_NAMES_MESSAGE % ['a', 'b', 'c']),
 ])
-def test_calibration_node_refuses_bad_parameters(params, name, value, message):
-    from project1_calibration.ros1 import node
+def test_calibration_node_refuses_bad_parameters(params, monkeypatch, name, value, message):
+    """As its main() reads them: one fatal line naming the parameter, exit status 2."""
+    logged = []
+    monkeypatch.setattr(ros_params.rospy, 'logfatal', lambda text, *args: logged.append(
+        text % args))
     params[name] = value
     with pytest.raises(ConfigError) as error:
-        node.CalibrationNode()
+        calibration_config()
     assert str(error.value) == message
+    with pytest.raises(SystemExit) as exit_status:
+        construct_node('calibration_node', CalibrationNodeConfig.from_params,
+                       ros_params.rospy.get_param)
+    assert exit_status.value.code == 2
+    assert logged == ['calibration_node: ' + message]

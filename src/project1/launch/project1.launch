@@ -1,5 +1,7 @@
 <launch>
-  <!-- Odometry of the mecanum robot from /wheel_states (see README.md). -->
+  <!-- Odometry of the mecanum robot from /wheel_states (see README.md). The args that set
+       a node parameter default to its definition's default (project1.core.parameters;
+       tests/unit/test_parameters.py checks them). -->
   <arg name="initial_x" default="0.0"/>
   <arg name="initial_y" default="0.0"/>
   <arg name="initial_theta" default="0.0"/>

@@ -2,6 +2,10 @@
   <!-- Running calibration of N, r and l+w from wheel_states and robot/pose (see README.md).
        Play a course bag alongside; the estimates are logged every print_period seconds and
        written to `output` at shutdown and on `rosservice call /calibration_node/save`. -->
+  <!-- The args that set a node parameter default to its definition's default
+       (project1_calibration.parameters; tests/unit/test_parameters.py checks them), but for
+       output: the node's relative default lands in its working directory, which roslaunch
+       makes ROS_HOME (~/.ros unless set); the arg names that place outright. -->
   <arg name="output" default="$(env HOME)/.ros/project1_calibration.yaml"/>
   <!-- Optional YAML in the params-file format: nominal values (used until estimated, and
        kept for what cannot be estimated) and ground_truth/... marker extrinsics. -->

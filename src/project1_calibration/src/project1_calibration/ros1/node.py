@@ -1,12 +1,12 @@
 """ROS node ``calibration_node``: running N, r and l+w from wheel_states and robot/pose.
 
-A thin layer over running.RunningCalibration: message_filters' ApproximateTimeSynchronizer
-pairs each JointState with a PoseStamped by header stamp; the estimates are logged every
-``~print_period`` seconds (wall clock) with their step counts, and written in the params-file
-format at shutdown and on the ``~save`` service (std_srvs/Trigger).
+A thin layer over running.RunningCalibration, configured by a CalibrationNodeConfig
+(project1_calibration.parameters) read from the parameter server: message_filters'
+ApproximateTimeSynchronizer pairs each JointState with a PoseStamped by header stamp; the
+estimates are logged every ``~print_period`` seconds (wall clock) with their step counts, and
+written in the params-file format at shutdown and on the ``~save`` service (std_srvs/Trigger).
 """
 
-import os
 import threading
 import time
 
@@ -18,12 +18,11 @@ from std_srvs.srv import Trigger, TriggerResponse
 
 from project1.core.frames import yaw_from_quaternion
 from project1.core.params_file import write_params_file
-from project1.ros1.ros_params import ConfigError, construct_node, number_param, robot_params, \
-    wheel_names_param
-
+from project1.ros1.ros_params import construct_node
+from project1_calibration.parameters import CalibrationNodeConfig
 from project1_calibration.running import MIN_STEPS, Rejection, RunningCalibration
 
-DEFAULT_OUTPUT = 'project1_calibration.yaml'
+NODE_NAME = 'calibration_node'
 # Rejections worth a word in the periodic log (SHORT and FIRST are normal operation).
 REPORTED = (Rejection.HELD_POSE, Rejection.DROPOUT, Rejection.MALFORMED,
             Rejection.NON_FINITE_POSE, Rejection.OLD_STAMP)
@@ -54,51 +53,20 @@ def describe(estimates, nominal):
     return ' | '.join(parts)
 
 
-def writable_output(name, value):
-    """``value`` as an absolute path (``~`` expanded) if a file can be written there: an
-    existing writable file, or a new one in an existing writable directory; else ConfigError
-    naming ``name``. Checked at start-up, not first found out when the estimates are saved."""
-    if not isinstance(value, str) or not value.strip():
-        raise ConfigError('%s must be a file path, got %r' % (name, value))
-    path = os.path.abspath(os.path.expanduser(value))
-    directory = os.path.dirname(path)
-    if os.path.isdir(path):
-        problem = 'a file path, not a directory'
-    elif os.path.exists(path):
-        problem = None if os.access(path, os.W_OK) else 'a writable file'
-    elif not os.path.isdir(directory):
-        problem = 'a file in an existing directory'
-    elif not os.access(directory, os.W_OK | os.X_OK):
-        problem = 'a file in a writable directory'
-    else:
-        problem = None
-    if problem:
-        raise ConfigError('%s must be %s, got %r' % (name, problem, value))
-    return path
-
-
 class CalibrationNode:
-    def __init__(self):
+    def __init__(self, config):
         self._lock = threading.Lock()
-        self._nominal, self._extrinsics = robot_params()
-        limits = {name: number_param('~' + name, default, positive=True)
-                  for name, default in (('min_interval', 0.1), ('max_interval', 0.5),
-                                        ('min_speed', 0.03), ('min_turn_rate', 0.1),
-                                        ('min_rpm', 100.0))}
-        if limits['max_interval'] <= limits['min_interval']:
-            raise ConfigError('~max_interval must be longer than ~min_interval (%g), got %r'
-                              % (limits['min_interval'], limits['max_interval']))
+        self._nominal, self._extrinsics = config.nominal, config.extrinsics
         self._calibration = RunningCalibration(
-            self._nominal, self._extrinsics, wheel_names=wheel_names_param(), **limits)
-        slop = number_param('~slop', 0.01, minimum=0)
-        queue_size = number_param('~queue_size', 100, minimum=1, whole=True)
-        self._print_period = number_param('~print_period', 2.0, positive=True)
-        self._output = writable_output('~output', rospy.get_param('~output', DEFAULT_OUTPUT))
+            self._nominal, self._extrinsics, wheel_names=config.wheel_names, **config.limits())
+        slop = config.slop
+        self._print_period = config.print_period
+        self._output = config.output
         self._pairs = 0
         wheels = message_filters.Subscriber('wheel_states', JointState, queue_size=None)
         poses = message_filters.Subscriber('robot/pose', PoseStamped, queue_size=None)
-        self._sync = message_filters.ApproximateTimeSynchronizer([wheels, poses], queue_size,
-                                                                 slop)
+        self._sync = message_filters.ApproximateTimeSynchronizer([wheels, poses],
+                                                                 config.queue_size, slop)
         self._sync.registerCallback(self._on_pair)
         self._service = rospy.Service('~save', Trigger, self._on_save)
         rospy.on_shutdown(self._on_shutdown)
@@ -162,6 +130,7 @@ class CalibrationNode:
 
 
 def main():
-    rospy.init_node('calibration_node')
-    construct_node('calibration_node', CalibrationNode)
+    rospy.init_node(NODE_NAME)
+    config = construct_node(NODE_NAME, CalibrationNodeConfig.from_params, rospy.get_param)
+    construct_node(NODE_NAME, CalibrationNode, config)
     rospy.spin()

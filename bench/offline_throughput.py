@@ -171,7 +171,7 @@ def report_lines(figures):
         % (together['wheel_messages'] / together['core'],
            together['duration'] / together['core']),
         '  rosbag\'s Python API instead of project1.bags.ros1_bag: reading %.3f s, writing %.3f s '
-        '(rawbag: %.3f s, %.3f s)' % (together['rosbag_read'], together['rosbag_write'],
+        '(project1.bags.ros1_bag: %.3f s, %.3f s)' % (together['rosbag_read'], together['rosbag_write'],
                                       together['read'], together['write']),
         '  (best of %d runs each)' % figures['repeats'],
     ]

@@ -1,11 +1,11 @@
 #!/usr/bin/env python3
 """What ROS 2 bags cost: the course bags read as rosbag2 (converted here with
 rosbags-convert, sqlite3 and MCAP) against the ROS 1 fast path (project1.bags.ros1_bag), and
-rosbags' own rosbag1 reader against rawbag on the ROS 1 files.
+rosbags' own rosbag1 reader against project1.bags.ros1_bag on the ROS 1 files.
 
 - read_course_bag of bag1 + bag2 (what calibrate reads), each form in a fresh interpreter,
   so that importing rosbags and building the type stores are counted;
-- all the messages of bag1 + bag2 as raw bytes (no decoding): rawbag, rosbags.rosbag1,
+- all the messages of bag1 + bag2 as raw bytes (no decoding): project1.bags.ros1_bag, rosbags.rosbag1,
   rosbag's Python API; in one process, best of --repeats;
 - odometry_from_bag over bag2, ROS 1 in and out against MCAP in and out.
 

@@ -31,6 +31,7 @@ import tempfile
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import calibration_holdout  # noqa: E402
 import calibration_time  # noqa: E402
+import headline  # noqa: E402
 import latency  # noqa: E402
 import offline_memory  # noqa: E402
 import offline_throughput  # noqa: E402
@@ -163,6 +164,10 @@ def main(argv=None):
     with open(args.output, 'w') as stream:
         stream.write(document)
     print('\nwrote %s' % args.output)
+    readme = REPO_ROOT / 'README.md'
+    text = results_doc.replace_block(readme.read_text(), 'headline', headline.headline_lines(document))
+    readme.write_text(text)
+    print('wrote %s (its headline table)' % readme)
 
 
 if __name__ == '__main__':

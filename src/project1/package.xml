@@ -11,7 +11,7 @@
     (evaluate), and a simulator of course-format bags with known true parameters
     (simulate_bag).</description>
   <maintainer email="dev@example.com">project1 developers</maintainer>
-  <license>BSD</license>
+  <license>BSD-3-Clause</license>
 
   <buildtool_depend>catkin</buildtool_depend>
   <build_depend>message_generation</build_depend>

@@ -11,7 +11,7 @@
     calibration_node keeps the original's running estimates of N, r and l+w,
     corrected.</description>
   <maintainer email="dev@example.com">project1 developers</maintainer>
-  <license>BSD</license>
+  <license>BSD-3-Clause</license>
 
   <buildtool_depend>catkin</buildtool_depend>
   <build_depend>project1</build_depend>

@@ -3,12 +3,14 @@ runs, replaced whole, the prose around them kept."""
 
 import ast
 import os
+import re
 import sys
 
 import pytest
 
 TOP = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 sys.path.insert(0, os.path.join(TOP, 'bench'))
+import headline  # noqa: E402
 import results_doc  # noqa: E402
 
 DOCUMENT = 'intro\n<!-- bench:a -->\nold 1\nold 2\n<!-- /bench:a -->\nmiddle\n' \
@@ -44,3 +46,22 @@ def test_every_benchmark_has_its_block_in_the_docs():
     assert 'offline_throughput' in names
     for name in names + ['machine']:
         assert results_doc.block(document, name), name
+
+
+def test_the_readme_headline_table_is_made_from_the_benchmarks_figures():
+    with open(os.path.join(TOP, 'docs', 'benchmarks.md')) as stream:
+        benchmarks = stream.read()
+    with open(os.path.join(TOP, 'README.md')) as stream:
+        readme = stream.read()
+    assert results_doc.block(readme, 'headline') == headline.headline_lines(benchmarks)
+
+
+def test_the_headline_follows_the_figures():
+    with open(os.path.join(TOP, 'docs', 'benchmarks.md')) as stream:
+        benchmarks = stream.read()
+    live = results_doc.block(benchmarks, 'live_throughput')
+    changed = [re.sub(r'= [0-9]+ us/msg', '= 999 us/msg', line) if line.startswith('20x:')
+               else line for line in live]
+    rows = headline.headline_lines(results_doc.replace_block(benchmarks, 'live_throughput',
+                                                             changed))
+    assert any('| 999 us' in row for row in rows)

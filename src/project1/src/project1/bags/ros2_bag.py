@@ -189,7 +189,7 @@ def _reason(error):
 
 
 class Rosbag2Connection(Connection):
-    """A rosbag2 connection as rawbag.Connection (ROS 1 type name, md5sum and definition in
+    """A rosbag2 connection as records.Connection (ROS 1 type name, md5sum and definition in
     ``header``), with what writing it back to a rosbag2 needs."""
 
     def __init__(self, topic, header, source, stores, path):
@@ -215,7 +215,7 @@ class Rosbag2Connection(Connection):
 
 
 class Rosbag2Message:
-    """rawbag.RawMessage's interface over a rosbag2 message: ``data`` is its ROS 1 bytes,
+    """records.RawMessage's interface over a rosbag2 message: ``data`` is its ROS 1 bytes,
     converted when first read; ``cdr`` the bytes as stored."""
 
     __slots__ = ('connection', 'secs', 'nsecs', 'cdr', '_data')

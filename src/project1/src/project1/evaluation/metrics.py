@@ -124,7 +124,7 @@ class GroundTruthSamples:
 
 
 def ground_truth_samples(poses):
-    """GroundTruthSamples from a bag_io.PoseSeries (or anything with the same fields).
+    """GroundTruthSamples from a bags.course.PoseSeries (or anything with the same fields).
 
     OptiTrack repeats its last pose, with new stamps, while it has lost the marker (44 % of
     the samples in bag2): such exact repeats are not measurements and are left out.

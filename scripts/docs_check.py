@@ -300,8 +300,19 @@ def check_console(block, cwd, timeout):
     return None
 
 
+def untracked():
+    """The repository's untracked files that git does not ignore (empty outside a checkout)."""
+    try:
+        out = subprocess.run(['git', 'ls-files', '--others', '--exclude-standard'], cwd=TOP,
+                             stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, check=False)
+    except OSError:
+        return set()
+    return set(out.stdout.decode(errors='replace').split('\n')) - {''}
+
+
 def check_block(block, timeout):
-    """('ok' | 'FAIL' | 'skip', the report's lines) of a shell block."""
+    """('ok' | 'FAIL' | 'skip', the report's lines) of a shell block: it must also leave no
+    new file in the repository (outputs go under /tmp)."""
     if block.error:
         return 'FAIL', ['FAIL %s: %s' % (block.where, block.error)]
     if 'skip' in block.options:
@@ -310,7 +321,11 @@ def check_block(block, timeout):
     if not os.path.isdir(cwd):
         return 'FAIL', ['FAIL %s: no directory %s' % (block.where, display(cwd))]
     run = check_script if block.kind == 'script' else check_console
+    before = untracked()
     failure = run(block, cwd, block.options.get('timeout', timeout))
+    left = sorted(untracked() - before)
+    if left and not failure:
+        failure = ('it left files in the repository (write them under /tmp)', left)
     if failure:
         more = max(0, len(failure[1]) - 40)
         return 'FAIL', ['FAIL %s: %s' % (block.where, failure[0])] + [

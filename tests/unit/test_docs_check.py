@@ -290,3 +290,19 @@ def test_a_console_block_needs_commands(console):
     block = docs_check.Block('doc.md', 1, 'console', console)
     with pytest.raises(ValueError, match='console block'):
         docs_check.console_commands(block)
+
+
+def test_a_block_that_leaves_a_file_in_the_repository_fails(capsys, tmp_path, monkeypatch):
+    left = iter([set(), {'stray.tum'}])
+    monkeypatch.setattr(docs_check, 'untracked', lambda: next(left))
+    status, lines, counts = check(capsys, tmp_path, """\
+        ```bash
+        true
+        ```
+        """)
+    assert (status, counts) == (1, (1, 1, 0))
+    assert 'left files in the repository' in lines[0] and '    stray.tum' in lines
+
+
+def test_the_repositorys_untracked_files_are_listed():
+    assert isinstance(docs_check.untracked(), set)

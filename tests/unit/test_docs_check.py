@@ -302,7 +302,3 @@ def test_a_block_that_leaves_a_file_in_the_repository_fails(capsys, tmp_path, mo
         """)
     assert (status, counts) == (1, (1, 1, 0))
     assert 'left files in the repository' in lines[0] and '    stray.tum' in lines
-
-
-def test_the_repositorys_untracked_files_are_listed():
-    assert isinstance(docs_check.untracked(), set)

@@ -1,4 +1,7 @@
-from setuptools import setup
 from catkin_pkg.python_setup import generate_distutils_setup
+from setuptools import find_packages, setup
 
-setup(**generate_distutils_setup(packages=['project1_calibration'], package_dir={'': 'src'}))
+# Every package under src/ (the estimators, tools, ros1): catkin's install space gets them
+# all. The ROS-free ones also install as part of project1-core (the repository's
+# pyproject.toml).
+setup(**generate_distutils_setup(packages=find_packages('src'), package_dir={'': 'src'}))

@@ -2,26 +2,40 @@
 
 The series are checked against the recording they were simulated from, and on the course
 bags against a plain reading through rosbag's own API (rosbag decodes the messages itself).
+The hand-made bags are written by rosbag's writer (with ROS) and by project1.bags.ros1_bag's
+(testsupport.ros1_messages: no ROS); the simulated ones are byte for byte what rosbag's writer
+makes of genpy's messages.
 """
 
 import io
 import math
 
-import genpy
 import numpy as np
 import pytest
-import rosbag
-from geometry_msgs.msg import PoseStamped
-from sensor_msgs.msg import JointState
+from conftest import course_bag, needs_ros
 
-from conftest import course_bag
+from project1.bags import access, message_types, ros1_bag
 from project1.bags.course import NON_FINITE_POSE, read_course_bag, write_course_bag
-from project1.bags.records import CourseBagError
+from project1.bags.records import Connection, CourseBagError, RawMessage
 from project1.core.frames import GroundTruthExtrinsics
 from project1.core.kinematics import WHEELS
 from project1.core.odometry import Skip
-from project1.tools.progress import ProgressLine
 from project1.sim.simulator import SimulationConfig, simulate
+from project1.tools.progress import ProgressLine
+from testsupport import ros1_messages
+from testsupport.ros1_messages import Time
+
+try:  # ROS 1: rosbag's reader and writer, the references (their tests skip without)
+    import genpy
+    import rosbag
+    from geometry_msgs.msg import PoseStamped as GenpyPoseStamped
+    from sensor_msgs.msg import JointState as GenpyJointState
+except ImportError:
+    genpy = rosbag = GenpyPoseStamped = GenpyJointState = None
+
+JointState = ros1_messages.message_class(message_types.JOINT_STATE)
+PoseStamped = ros1_messages.message_class(message_types.POSE_STAMPED)
+WRITERS = ['project1', pytest.param('rosbag', marks=needs_ros)]
 
 T0 = 1649348542.0
 
@@ -51,39 +65,53 @@ def test_round_trip(recording, tmp_path):
 
 
 class MessageWriter:
-    """Writes a hand-made bag, one JointState or PoseStamped at a time."""
+    """Writes a hand-made bag, one JointState or PoseStamped at a time: with rosbag's writer
+    and genpy's messages, or ros1_messages' through project1.bags.ros1_bag (``writer``)."""
 
-    def __init__(self, path):
-        self.bag = rosbag.Bag(str(path), 'w')
+    def __init__(self, path, writer='project1'):
+        self.path, self.writer = path, writer
+        self.messages = []
         self.t = T0
 
     def wheels(self, names=WHEELS, position=(1.0, 2.0, 3.0, 4.0),
                velocity=(10.0, 20.0, 30.0, 40.0), stamp=None):
         self.t += 0.02
         msg = JointState()
-        msg.header.stamp = genpy.Time.from_sec(self.t if stamp is None else stamp)
+        msg.header.stamp = Time.from_sec(self.t if stamp is None else stamp)
         msg.name, msg.position, msg.velocity = list(names), list(position), list(velocity)
-        self.bag.write('/wheel_states', msg, genpy.Time.from_sec(self.t))
+        self.messages.append(('/wheel_states', msg, Time.from_sec(self.t)))
 
     def pose(self, x=1.0, yaw=0.5, frame='world'):
         self.t += 0.005
         msg = PoseStamped()
-        msg.header.stamp = genpy.Time.from_sec(self.t)
+        msg.header.stamp = Time.from_sec(self.t)
         msg.header.frame_id = frame
         msg.pose.position.x, msg.pose.position.z = x, 0.37
         msg.pose.orientation.z, msg.pose.orientation.w = math.sin(yaw / 2), math.cos(yaw / 2)
-        self.bag.write('/robot/pose', msg, genpy.Time.from_sec(self.t))
+        self.messages.append(('/robot/pose', msg, Time.from_sec(self.t)))
 
     def __enter__(self):
         return self
 
     def __exit__(self, *exc):
-        self.bag.close()
+        if self.writer == 'project1':
+            ros1_messages.write_bag(self.path, self.messages)
+            return
+        classes = {'/wheel_states': GenpyJointState, '/robot/pose': GenpyPoseStamped}
+        with rosbag.Bag(str(self.path), 'w') as bag:
+            for topic, msg, time in self.messages:
+                bag.write(topic, classes[topic]().deserialize(ros1_messages.encode(msg)),
+                          genpy.Time(*time))
 
 
-def test_wheels_by_name_and_malformed_messages_skipped(tmp_path):
+@pytest.fixture(params=WRITERS)
+def writer(request):
+    return request.param
+
+
+def test_wheels_by_name_and_malformed_messages_skipped(tmp_path, writer):
     path = tmp_path / 'hand.bag'
-    with MessageWriter(path) as bag:
+    with MessageWriter(path, writer) as bag:
         bag.wheels()
         # permuted, with an extra joint: mapped by name
         bag.wheels(names=('rear_right', 'caster', 'front_left', 'rear_left', 'front_right'),
@@ -115,9 +143,9 @@ def test_wheels_by_name_and_malformed_messages_skipped(tmp_path):
     np.testing.assert_array_equal(data.ground_truth.x, [1.0, 1.0])
 
 
-def test_other_wheel_names(tmp_path):
+def test_other_wheel_names(tmp_path, writer):
     path = tmp_path / 'names.bag'
-    with MessageWriter(path) as bag:
+    with MessageWriter(path, writer) as bag:
         bag.wheels(names=('fl', 'fr', 'rl', 'rr'))
     data = read_course_bag(path, wheel_names=('rr', 'rl', 'fr', 'fl'))
     np.testing.assert_array_equal(data.wheels.position, [[4, 3, 2, 1]])
@@ -125,9 +153,9 @@ def test_other_wheel_names(tmp_path):
         read_course_bag(path)
 
 
-def test_no_pose_topic_means_no_ground_truth(tmp_path):
+def test_no_pose_topic_means_no_ground_truth(tmp_path, writer):
     path = tmp_path / 'wheels_only.bag'
-    with MessageWriter(path) as bag:
+    with MessageWriter(path, writer) as bag:
         bag.wheels()
     assert read_course_bag(path).ground_truth is None
 
@@ -141,18 +169,18 @@ def test_not_a_bag(tmp_path):
         read_course_bag(tmp_path / 'missing.bag')
 
 
-def test_bag_without_the_wheel_topic(tmp_path):
+def test_bag_without_the_wheel_topic(tmp_path, writer):
     path = tmp_path / 'poses.bag'
-    with MessageWriter(path) as bag:
+    with MessageWriter(path, writer) as bag:
         bag.pose()
     with pytest.raises(CourseBagError,
                        match=r'no /wheel_states topic \(the bag has: /robot/pose\)'):
         read_course_bag(path)
 
 
-def test_topic_of_the_wrong_type(tmp_path):
+def test_topic_of_the_wrong_type(tmp_path, writer):
     path = tmp_path / 'wrong.bag'
-    with MessageWriter(path) as bag:
+    with MessageWriter(path, writer) as bag:
         bag.wheels()
         bag.pose()
     with pytest.raises(CourseBagError, match='topic /robot/pose has type '
@@ -165,13 +193,18 @@ def test_unwritable_bag(recording, tmp_path):
         write_course_bag(tmp_path / 'no_dir' / 'x.bag', recording)
 
 
-def test_progress_is_reported(recording, tmp_path):
+@pytest.mark.parametrize('writer', WRITERS)
+def test_progress_is_reported(recording, tmp_path, writer):
     write_course_bag(tmp_path / 'one_chunk.bag', recording)
     path = tmp_path / 'sim.bag'
-    with rosbag.Bag(str(tmp_path / 'one_chunk.bag')) as source, \
-            rosbag.Bag(str(path), 'w', chunk_threshold=20000) as bag:  # several chunks
-        for topic, msg, t in source.read_messages():
-            bag.write(topic, msg, t)
+    if writer == 'rosbag':
+        with rosbag.Bag(str(tmp_path / 'one_chunk.bag')) as source, \
+                rosbag.Bag(str(path), 'w', chunk_threshold=20000) as bag:  # several chunks
+            for topic, msg, t in source.read_messages():
+                bag.write(topic, msg, t)
+    else:
+        _, messages = access.read_bag(tmp_path / 'one_chunk.bag')
+        ros1_bag.write_bag(path, messages, chunk_threshold=20000)
     calls = []
     read_course_bag(path, progress=lambda done, total: calls.append((done, total)))
     total = calls[-1][1]  # bytes of the chunks read: nearly the whole file
@@ -192,6 +225,7 @@ def same_course_data(a, b):
         assert a.ground_truth.frame_id == b.ground_truth.frame_id
 
 
+@needs_ros
 def test_the_streaming_reader_and_rosbags_give_the_same_data(recording, tmp_path):
     path = tmp_path / 'sim.bag'
     write_course_bag(path, recording)
@@ -206,6 +240,7 @@ def test_the_streaming_reader_and_rosbags_give_the_same_data(recording, tmp_path
     same_course_data(data, read_course_bag(path))
 
 
+@needs_ros
 @pytest.mark.parametrize('name', ['bag1', 'bag2'])
 def test_course_bags_read_as_rosbag_decodes_them(name):
     path = course_bag(name)
@@ -236,16 +271,24 @@ def test_course_bags_read_as_rosbag_decodes_them(name):
     np.testing.assert_allclose(data.ground_truth.yaw, poses[:, 3], rtol=0, atol=1e-12)
 
 
-def test_another_definition_of_the_message_type_is_named(tmp_path):
+def test_another_definition_of_the_message_type_is_named(tmp_path, writer):
     path = tmp_path / 'other.bag'
-    with MessageWriter(path) as bag:
+    with MessageWriter(path, writer) as bag:
         bag.wheels()
-    with rosbag.Bag(str(path)) as source:
-        (topic, raw, t), = source.read_messages(raw=True)
     other = tmp_path / 'other_definition.bag'
-    with rosbag.Bag(str(other), 'w') as bag:
-        bag.write(topic, (raw[0], raw[1], '0123456789abcdef0123456789abcdef', raw[3], raw[4]),
-                  t, raw=True)
+    if writer == 'rosbag':
+        with rosbag.Bag(str(path)) as source:
+            (topic, raw, t), = source.read_messages(raw=True)
+        with rosbag.Bag(str(other), 'w') as bag:
+            bag.write(topic, (raw[0], raw[1], '0123456789abcdef0123456789abcdef', raw[3],
+                              raw[4]), t, raw=True)
+    else:
+        (connection,), (message,) = access.read_bag(path)
+        header = dict(connection.header)
+        header[b'md5sum'] = b'0123456789abcdef0123456789abcdef'
+        changed = Connection(connection.topic, header)
+        ros1_bag.write_bag(other, [RawMessage(changed, message.secs, message.nsecs,
+                                              message.data)])
     with pytest.raises(CourseBagError, match='/wheel_states was recorded with another '
                        'definition of sensor_msgs/JointState'):
         read_course_bag(other)
@@ -277,7 +320,7 @@ def test_progress_line_on_a_terminal_redraws_one_line():
 
 
 def test_a_wheel_message_that_does_not_decode_is_skipped_and_counted(recording, tmp_path):
-    from project1.bags import access, records, ros1_bag
+    from project1.bags import records
     from project1.bags.course import UNDECODABLE
     good = tmp_path / 'good.bag'
     write_course_bag(good, recording)
@@ -293,3 +336,54 @@ def test_a_wheel_message_that_does_not_decode_is_skipped_and_counted(recording, 
     assert len(damaged.wheels.stamps) == len(clean.wheels.stamps) - 1
     np.testing.assert_array_equal(np.delete(clean.wheels.position, 5, axis=0),
                                   damaged.wheels.position)
+
+
+def test_a_pose_message_that_does_not_decode_is_one_line(recording, tmp_path):
+    good = tmp_path / 'good.bag'
+    write_course_bag(good, recording)
+    _, messages = access.read_bag(good)
+    k = next(k for k, m in enumerate(messages) if m.connection.topic == '/robot/pose')
+    m = messages[k]
+    messages[k] = RawMessage(m.connection, m.secs, m.nsecs, bytes(m.data)[:40])
+    broken = tmp_path / 'broken.bag'
+    ros1_bag.write_bag(broken, messages)
+    with pytest.raises(CourseBagError, match=r'broken.bag: a /robot/pose message cannot be '
+                                             r'decoded \(the message ends early'):
+        read_course_bag(broken)
+
+
+def test_simulated_bags_are_what_rosbags_writer_makes_of_genpys_messages(recording, tmp_path):
+    """The messages decoded from their definitions (not through project1.bags.wire) and
+    written again by rosbag's writer (with ROS: the bytes of the file), or compared field by
+    field with the recording (without)."""
+    path = tmp_path / 'sim.bag'
+    write_course_bag(path, recording)
+    messages = ros1_messages.read_messages(path)
+    wheels = [msg for topic, msg, _ in messages if topic == '/wheel_states']
+    poses = [msg for topic, msg, _ in messages if topic == '/robot/pose']
+    assert [msg.header.seq for msg in wheels] == list(range(len(recording.wheel_stamps)))
+    assert [msg.header.seq for msg in poses] == list(range(len(recording.gt_stamps)))
+    assert {msg.header.frame_id for msg in wheels} == {'base_link'}
+    assert {msg.header.frame_id for msg in poses} == {'world'}
+    assert all(msg.name == list(WHEELS) and msg.effort == [] for msg in wheels)
+    assert [msg.header.stamp for msg in wheels] == [Time.from_sec(t)
+                                                    for t in recording.wheel_stamps]
+    assert [msg.position for msg in wheels] == recording.wheel_position.tolist()
+    assert [msg.velocity for msg in wheels] == recording.wheel_velocity.tolist()
+    assert [msg.header.stamp for msg in poses] == [Time.from_sec(t) for t in recording.gt_stamps]
+    assert [[p.pose.position.x, p.pose.position.y, p.pose.position.z] for p in poses] == \
+        recording.gt_position.tolist()
+    assert [[p.pose.orientation.x, p.pose.orientation.y, p.pose.orientation.z,
+             p.pose.orientation.w] for p in poses] == recording.gt_orientation.tolist()
+    # record times: the stamps plus the recorder's latencies, in time order
+    times = [time for _, _, time in messages]
+    assert times == sorted(times)
+    if rosbag is None:
+        return
+    again = tmp_path / 'rosbag.bag'
+    classes = {'/wheel_states': GenpyJointState, '/robot/pose': GenpyPoseStamped}
+    with rosbag.Bag(str(again), 'w') as bag:
+        for topic, msg, time in messages:
+            bag.write(topic, classes[topic]().deserialize(ros1_messages.encode(msg)),
+                      genpy.Time(*time))
+    assert again.read_bytes() == path.read_bytes()

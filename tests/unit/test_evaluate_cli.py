@@ -1,5 +1,6 @@
-"""The evaluate command (project1.evaluation.bag_evaluation), its plots (project1.evaluation.plotting), and the
-relative errors and TUM export of project1.evaluation.metrics.
+"""The evaluate command (project1.tools.evaluate over project1.evaluation.bag_evaluation), its
+plots (project1.evaluation.plotting), and the relative errors and TUM export of
+project1.evaluation.metrics.
 
 The TUM files are checked against the bag's own ground-truth messages, and the ATE they
 imply (computed here with numpy, the way evo_ape computes its translation APE) against the
@@ -7,7 +8,8 @@ command's table; with evo installed, evo_ape itself must agree within 1e-6 (it i
 dependency: the test says so and skips that comparison when evo_ape is missing). What each
 option means is checked against evaluations made another way (the bag's /odom against the
 same odometry computed from its input; the library with the options' values). The
-relative errors are checked on constructed trajectories whose answer is known.
+relative errors are checked on constructed trajectories whose answer is known. The bags'
+messages are read, and the hand-made ones written, by testsupport.ros1_messages (no ROS).
 """
 
 import math
@@ -18,24 +20,24 @@ import subprocess
 
 import numpy as np
 import pytest
-import rosbag
-from geometry_msgs.msg import PoseStamped
 
-from project1.evaluation import bag_evaluation
-from project1.tools import evaluate
-
-from project1.offline import bag_odometry
-
-from project1.evaluation import plotting
+from project1.bags import message_types
 from project1.bags.course import write_course_bag
 from project1.core.config import OdometryNodeConfig
-from project1.evaluation.metrics import Evaluation, relative_error
 from project1.core.frames import GroundTruthExtrinsics, compose
 from project1.core.integration import IntegrationMethod
 from project1.core.kinematics import RobotGeometry
 from project1.core.odometry import Pose2D, VelocitySource
 from project1.core.params_file import write_params_file
+from project1.evaluation import bag_evaluation, plotting
+from project1.evaluation.metrics import Evaluation, relative_error
+from project1.offline import bag_odometry
 from project1.sim.simulator import SimulationConfig, simulate
+from project1.tools import evaluate
+from testsupport import ros1_messages
+from testsupport.ros1_messages import Time
+
+PoseStamped = ros1_messages.message_class(message_types.POSE_STAMPED)
 
 TRUE_GEOMETRY = RobotGeometry(wheel_radius=0.0735, encoder_cpr=39.0)
 TRUE_EXTRINSICS = GroundTruthExtrinsics(marker_x=0.05, marker_y=-0.02, yaw_offset=0.03,
@@ -103,9 +105,8 @@ def test_tum_files_hold_the_compared_poses(bags, tmp_path, capsys):
         assert np.all(poses[:, 3:6] == 0.0)  # planar: z, qx, qy
         np.testing.assert_allclose(np.hypot(poses[:, 6], poses[:, 7]), 1.0, atol=1e-11)
     # The ground-truth file holds the bag's own marker poses, at stamp - time_offset.
-    with rosbag.Bag(bags['out']) as bag:
-        recorded = {msg.header.stamp.to_sec(): msg for _, msg, _ in
-                    bag.read_messages(topics=['/robot/pose'])}
+    recorded = {msg.header.stamp.to_sec(): msg for _, msg, _ in
+                ros1_messages.read_messages(bags['out'], ['/robot/pose'])}
     stamps = np.array(sorted(recorded))
     for row in truth[::97]:
         nearest = stamps[np.argmin(np.abs(stamps - (row[0] + TRUE_EXTRINSICS.time_offset)))]
@@ -375,14 +376,11 @@ def test_relative_error_rejects_a_bad_delta_or_unit():
 
 def test_bad_input_one_line_error_and_exit_2(bags, tmp_path, capsys):
     no_pose = tmp_path / 'no_pose.bag'
-    with rosbag.Bag(bags['in']) as source, rosbag.Bag(str(no_pose), 'w') as bag:
-        for topic, msg, t in source.read_messages(topics=['/wheel_states']):
-            bag.write(topic, msg, t)
+    ros1_messages.write_bag(no_pose, ros1_messages.read_messages(bags['in'], ['/wheel_states']))
     only_pose = tmp_path / 'only_pose.bag'
-    with rosbag.Bag(str(only_pose), 'w') as bag:
-        msg = PoseStamped()
-        msg.header.stamp.secs = 100
-        bag.write('/robot/pose', msg, msg.header.stamp)
+    msg = PoseStamped()
+    msg.header.stamp = Time(100, 0)
+    ros1_messages.write_bag(only_pose, [('/robot/pose', msg, msg.header.stamp)])
     missing_key = tmp_path / 'missing.yaml'
     missing_key.write_text('wheel_radius: 0.07\n')
     garbage = tmp_path / 'garbage.bag'

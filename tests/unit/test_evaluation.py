@@ -7,14 +7,24 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from project1.evaluation.metrics import (HELD_POSE, OUTSIDE_SPAN, REPEATED_STAMP, EvaluationError,
-                                 GroundTruthSamples, Trajectory, WheelSteps, evaluate,
-                                 ground_truth_samples, increasing_stamps, odometry_trajectory,
-                                 travelled_distance)
 from project1.core.frames import GroundTruthExtrinsics
 from project1.core.integration import STEPS, IntegrationMethod, integrate_twists
 from project1.core.kinematics import WHEELS, MecanumKinematics, RobotGeometry
 from project1.core.odometry import Event, WheelOdometry
+from project1.evaluation.metrics import (
+    HELD_POSE,
+    OUTSIDE_SPAN,
+    REPEATED_STAMP,
+    EvaluationError,
+    GroundTruthSamples,
+    Trajectory,
+    WheelSteps,
+    evaluate,
+    ground_truth_samples,
+    increasing_stamps,
+    odometry_trajectory,
+    travelled_distance,
+)
 from project1.sim.simulator import SimulationConfig, simulate
 
 GEOMETRY = RobotGeometry(wheel_radius=0.0674, wheel_position_x=0.195, wheel_position_y=0.165,

@@ -3,10 +3,13 @@
 The outputs are checked against independent computations: the original node's final poses
 on the course bags (docs/robot_and_data.md, Final poses on the course bags), the vectorised
 integration of project1.evaluation.metrics (another code path), the inverse kinematics written out
-here; the bag files against rosbag's own reader and `rosbag reindex`. Bad input gives one
-line on stderr and exit status 2.
+here; the bag files against rosbag's own reader and `rosbag reindex` (with ROS). The bags are
+read, and the hand-made ones written, by testsupport.ros1_messages (messages decoded and
+encoded from their definitions: no genpy, no rosbag), which is checked here against genpy
+and rosbag. Bad input gives one line on stderr and exit status 2.
 """
 
+import io
 import math
 import os
 import re
@@ -14,29 +17,39 @@ import shutil
 import subprocess
 import sys
 
-import genpy
 import numpy as np
 import pytest
-import rosbag
-from geometry_msgs.msg import PoseStamped, TransformStamped
-from sensor_msgs.msg import JointState
-from std_msgs.msg import String
-from tf2_msgs.msg import TFMessage
+from conftest import command_stderr, course_bag, needs_ros
 
-from conftest import command_stderr, course_bag
-from testsupport.course_bags import REPO_ROOT
-from project1.offline import bag_odometry
-from project1.tools import odometry_from_bag
-from project1.bags import access, records, ros1_bag
+from project1.bags import access, message_types, records, ros1_bag
 from project1.bags.course import write_course_bag
 from project1.bags.records import CourseBagError
-from project1.evaluation.metrics import odometry_trajectory
+from project1.core.config import OdometryNodeConfig
 from project1.core.frames import GroundTruthExtrinsics
 from project1.core.integration import IntegrationMethod
 from project1.core.kinematics import WHEELS, RobotGeometry
-from project1.core.config import OdometryNodeConfig
 from project1.core.params_file import write_params_file
+from project1.evaluation.metrics import odometry_trajectory
+from project1.offline import bag_odometry
 from project1.sim.simulator import SimulationConfig, simulate
+from project1.tools import odometry_from_bag
+from testsupport import ros1_messages
+from testsupport.course_bags import REPO_ROOT
+from testsupport.ros1_messages import Time, messages_by_topic, raw_messages
+
+try:  # ROS 1: rosbag's reader and writer, the references (their tests skip without)
+    import genpy
+    import rosbag
+    from std_msgs.msg import String as GenpyString
+except ImportError:
+    genpy = rosbag = GenpyString = None
+
+JointState = ros1_messages.message_class(message_types.JOINT_STATE)
+PoseStamped = ros1_messages.message_class(message_types.POSE_STAMPED)
+TFMessage = ros1_messages.message_class(message_types.TF_MESSAGE)
+TransformStamped = ros1_messages.message_class(message_types.TF_MESSAGE,
+                                               'geometry_msgs/TransformStamped')
+String = ros1_messages.message_class(ros1_messages.STRING)
 
 T0 = 1649348542.0
 TRUE_GEOMETRY = RobotGeometry(wheel_radius=0.0745, wheel_position_x=0.21,
@@ -67,16 +80,9 @@ def sim_bag(recording, tmp_path_factory):
 def rosbag_messages(path, topics=None):
     """(topic, bytes, time, connection header) of a bag through rosbag's reader, time order."""
     with rosbag.Bag(str(path)) as bag:
-        return [(topic, bytes(raw[1]), t, dict(header)) for topic, raw, t, header in
+        return [(topic, bytes(raw[1]), Time(t.secs, t.nsecs), dict(header))
+                for topic, raw, t, header in
                 bag.read_messages(topics=topics, raw=True, return_connection_header=True)]
-
-
-def messages_by_topic(path, topics):
-    with rosbag.Bag(str(path)) as bag:
-        result = {topic: [] for topic in topics}
-        for topic, msg, t in bag.read_messages(topics=topics):
-            result[topic].append((msg, t))
-        return result
 
 
 def run_offline(sim_bag, tmp_path, method=IntegrationMethod.EULER, name='out.bag'):
@@ -88,29 +94,45 @@ def run_offline(sim_bag, tmp_path, method=IntegrationMethod.EULER, name='out.bag
 
 # --- rawbag ---------------------------------------------------------------------------------
 
-def write_mixed_bag(path, compression='none', chunk_threshold=2000):
-    """Two topics over several chunks, each in time order, but written one topic after the
-    other (so the file order is not the time order)."""
+def mixed_messages():
+    """Two topics, each in time order, but one topic after the other (so that the file
+    order is not the time order): [(topic, message, Time)]."""
     times = [T0 + 0.01 * k for k in range(60)]
+    messages = []
+    for k in range(0, 60, 3):
+        msg = JointState()
+        msg.header.stamp = Time.from_sec(times[k])
+        msg.name, msg.position = list(WHEELS), [float(k)] * 4
+        messages.append(('/wheel_states', msg, Time.from_sec(times[k])))
+    for k in range(60):
+        if k % 3:
+            messages.append(('/chatter', String('message %d' % k), Time.from_sec(times[k])))
+    return messages
+
+
+def write_mixed_bag(path, compression='none', chunk_threshold=2000):
+    """mixed_messages over several chunks: by rosbag's writer (needs ROS), or, uncompressed
+    and without ROS, by project1.bags.ros1_bag's."""
+    if rosbag is None and compression == 'none':
+        ros1_messages.write_bag(path, mixed_messages(), chunk_threshold)
+        return
+    from sensor_msgs.msg import JointState as GenpyJointState
+    classes = {'/wheel_states': GenpyJointState, '/chatter': GenpyString}
     with rosbag.Bag(str(path), 'w', compression=compression,
                     chunk_threshold=chunk_threshold) as bag:
-        for k in range(0, 60, 3):
-            msg = JointState()
-            msg.header.stamp = genpy.Time.from_sec(times[k])
-            msg.name, msg.position = list(WHEELS), [float(k)] * 4
-            bag.write('/wheel_states', msg, genpy.Time.from_sec(times[k]))
-        for k in range(60):
-            if k % 3:
-                bag.write('/chatter', String('message %d' % k), genpy.Time.from_sec(times[k]))
+        for topic, msg, time in mixed_messages():
+            bag.write(topic, classes[topic]().deserialize(ros1_messages.encode(msg)),
+                      genpy.Time(*time))
 
 
+@needs_ros
 @pytest.mark.parametrize('compression', ['none', 'bz2'])
 def test_read_bag_equals_rosbags_reader(tmp_path, compression):
     path = tmp_path / 'mixed.bag'
     write_mixed_bag(path, compression)
     connections, messages = access.read_bag(str(path))
     expected = rosbag_messages(path)
-    assert [(m.connection.topic, bytes(m.data), genpy.Time(m.secs, m.nsecs)) for m in messages] \
+    assert [(m.connection.topic, bytes(m.data), Time(m.secs, m.nsecs)) for m in messages] \
         == [(topic, data, t) for topic, data, t, _ in expected]
     headers = {topic: header for topic, _, _, header in expected}
     for connection in connections:
@@ -118,6 +140,7 @@ def test_read_bag_equals_rosbags_reader(tmp_path, compression):
                                      headers[connection.topic].items()}
 
 
+@needs_ros
 def test_written_bag_reads_back_and_reindexes_to_the_same_bytes(tmp_path):
     source = tmp_path / 'mixed.bag'
     write_mixed_bag(source)
@@ -212,23 +235,48 @@ def test_input_topics_copied_unchanged_and_output_topics_replaced(sim_bag, tmp_p
     first_out, _ = run_offline(sim_bag, tmp_path)
     again, summary = run_offline(first_out, tmp_path, name='again.bag')
     assert summary.replaced == 4 * summary.wheel_messages
-    assert rosbag_messages(again) == rosbag_messages(first_out)
+    assert raw_messages(again) == raw_messages(first_out)
     inputs = ['/wheel_states', '/robot/pose']
-    assert rosbag_messages(first_out, inputs) == rosbag_messages(sim_bag, inputs)
+    assert raw_messages(first_out, inputs) == raw_messages(sim_bag, inputs)
+    if rosbag is not None:  # and through rosbag's reader (its own order at equal times)
+        assert rosbag_messages(again) == rosbag_messages(first_out)
+        assert rosbag_messages(first_out, inputs) == rosbag_messages(sim_bag, inputs)
+
+
+def laser_transform():
+    transform = TransformStamped()
+    transform.header.stamp = Time.from_sec(T0 + 1.0)
+    transform.header.frame_id, transform.child_frame_id = 'base_link', 'laser'
+    transform.transform.rotation.w = 1.0
+    return transform
 
 
 def test_other_tf_publishers_are_kept(sim_bag, tmp_path):
     with_tf = tmp_path / 'with_tf.bag'
+    transform = laser_transform()
+    _, messages = access.read_bag(sim_bag)
+    laser = ros1_messages.connection('/tf', TFMessage, callerid='/laser_tf_publisher')
+    messages.append(records.RawMessage(laser, *transform.header.stamp,
+                                       ros1_messages.encode(TFMessage([transform]))))
+    ros1_bag.write_bag(str(with_tf), messages)
+    out, summary = run_offline(str(with_tf), tmp_path)
+    assert summary.replaced == 0
+    frames = [msg.transforms[0].child_frame_id for msg, _ in
+              messages_by_topic(out, ['/tf'])['/tf']]
+    assert frames.count('laser') == 1 and frames.count('base_link') == summary.wheel_messages
+
+
+@needs_ros
+def test_other_tf_publishers_are_kept_in_a_bag_rosbag_appended_to(sim_bag, tmp_path):
+    from tf2_msgs.msg import TFMessage as GenpyTFMessage
+    with_tf = tmp_path / 'with_tf.bag'
     shutil.copy(sim_bag, with_tf)
-    transform = TransformStamped()
-    transform.header.stamp = genpy.Time.from_sec(T0 + 1.0)
-    transform.header.frame_id, transform.child_frame_id = 'base_link', 'laser'
-    transform.transform.rotation.w = 1.0
+    msg = GenpyTFMessage().deserialize(ros1_messages.encode(TFMessage([laser_transform()])))
     with rosbag.Bag(str(with_tf), 'a') as bag:
-        bag.write('/tf', TFMessage([transform]), transform.header.stamp,
+        bag.write('/tf', msg, msg.transforms[0].header.stamp,
                   connection_header={'callerid': '/laser_tf_publisher', 'topic': '/tf',
-                                     'type': TFMessage._type, 'md5sum': TFMessage._md5sum,
-                                     'message_definition': TFMessage._full_text})
+                                     'type': msg._type, 'md5sum': msg._md5sum,
+                                     'message_definition': msg._full_text})
     out, summary = run_offline(str(with_tf), tmp_path)
     assert summary.replaced == 0
     frames = [msg.transforms[0].child_frame_id for _, msg, _ in
@@ -252,8 +300,8 @@ def test_params_file_and_initial_pose_are_used(sim_bag, tmp_path, recording):
     params = tmp_path / 'true.yaml'
     write_params_file(params, TRUE_GEOMETRY, GroundTruthExtrinsics())
     out = tmp_path / 'out.bag'
-    odometry_from_bag.main([sim_bag, '--output', str(out), '--params', str(params), '--method', 'rk',
-                  '--initial-pose', '1', '2', '0.5'])
+    odometry_from_bag.main([sim_bag, '--output', str(out), '--params', str(params),
+                            '--method', 'rk', '--initial-pose', '1', '2', '0.5'])
     first, _ = messages_by_topic(out, ['/odom'])['/odom'][0]
     assert (first.pose.pose.position.x, first.pose.pose.position.y) == (1.0, 2.0)
     reference = odometry_trajectory(recording.wheel_stamps, recording.wheel_position,
@@ -288,19 +336,16 @@ def test_progress_is_reported(sim_bag, tmp_path):
 
 def bad_inputs(tmp_path, sim_bag):
     no_wheels = tmp_path / 'no_wheels.bag'
-    with rosbag.Bag(str(no_wheels), 'w') as bag:
-        msg = PoseStamped()
-        msg.header.stamp = genpy.Time.from_sec(T0)
-        bag.write('/robot/pose', msg, msg.header.stamp)
+    msg = PoseStamped()
+    msg.header.stamp = Time.from_sec(T0)
+    ros1_messages.write_bag(no_wheels, [('/robot/pose', msg, msg.header.stamp)])
     wrong_type = tmp_path / 'wrong_type.bag'
-    with rosbag.Bag(str(wrong_type), 'w') as bag:
-        bag.write('/wheel_states', String('x'), genpy.Time.from_sec(T0))
+    ros1_messages.write_bag(wrong_type, [('/wheel_states', String('x'), Time.from_sec(T0))])
     unusable = tmp_path / 'unusable.bag'
-    with rosbag.Bag(str(unusable), 'w') as bag:
-        msg = JointState()
-        msg.header.stamp = genpy.Time.from_sec(T0)
-        msg.name, msg.position = ['a', 'b', 'c', 'd'], [0.0] * 4
-        bag.write('/wheel_states', msg, msg.header.stamp)
+    msg = JointState()
+    msg.header.stamp = Time.from_sec(T0)
+    msg.name, msg.position = ['a', 'b', 'c', 'd'], [0.0] * 4
+    ros1_messages.write_bag(unusable, [('/wheel_states', msg, msg.header.stamp)])
     garbage = tmp_path / 'garbage.bag'
     garbage.write_bytes(os.urandom(3000))
     missing_key = tmp_path / 'missing.yaml'
@@ -385,3 +430,56 @@ def test_a_wheel_message_that_does_not_decode_is_skipped_as_the_node_skips_it(si
                for name in paths}
     assert [m.pose.pose for m, _ in outputs['broken']] == \
         [m.pose.pose for m, _ in outputs['without']]
+
+
+# --- the tests' own reading and writing, against genpy and rosbag ---------------------------
+
+def genpy_fields(value):
+    """A genpy message, or a ros1_messages one, as nested lists and tuples of its values."""
+    if hasattr(value, '__slots__') and hasattr(value, '_type'):  # genpy
+        return tuple(genpy_fields(getattr(value, name)) for name in value.__slots__)
+    if isinstance(value, ros1_messages.Message):
+        return tuple(genpy_fields(getattr(value, name)) for _, name in value._fields)
+    if genpy is not None and isinstance(value, genpy.Time):
+        return (value.secs, value.nsecs)
+    if isinstance(value, (list, tuple)) and not isinstance(value, Time):
+        return [genpy_fields(item) for item in value]
+    return value
+
+
+@needs_ros
+def test_the_tests_reader_decodes_every_output_as_rosbag_does(sim_bag, tmp_path):
+    out, _ = run_offline(sim_bag, tmp_path)
+    ours = ros1_messages.read_messages(out)
+    with rosbag.Bag(out) as bag:
+        theirs = list(bag.read_messages())
+    assert len(ours) == len(theirs) > 1000
+    assert {topic for topic, _, _ in ours} == {'/wheel_states', '/robot/pose', '/odom', '/tf',
+                                               '/cmd_vel', '/wheels_rpm'}
+    for (topic, msg, time), (their_topic, their_msg, their_time) in zip(ours, theirs):
+        assert (topic, time) == (their_topic, (their_time.secs, their_time.nsecs))
+        assert genpy_fields(msg) == genpy_fields(their_msg), topic
+    # and encodes them as genpy serialises them
+    for (_, msg, _), (_, their_msg, _) in zip(ours, theirs):
+        assert ros1_messages.encode(msg) == serialised(their_msg)
+
+
+@needs_ros
+def test_the_tests_message_types_are_genpys():
+    from geometry_msgs.msg import PoseStamped as GenpyPoseStamped
+    from sensor_msgs.msg import JointState as GenpyJointState
+    from tf2_msgs.msg import TFMessage as GenpyTFMessage
+    for ours, theirs in ((JointState, GenpyJointState), (PoseStamped, GenpyPoseStamped),
+                         (TFMessage, GenpyTFMessage), (String, GenpyString)):
+        assert (ours._type, ours._md5sum, ours._full_text) == \
+            (theirs._type, theirs._md5sum, theirs._full_text)
+        assert ros1_messages.encode(ours()) == serialised(theirs())
+    for value in (T0, T0 + 0.001, 0.5, 12.3456789):
+        assert Time.from_sec(value) == tuple(genpy_fields(genpy.Time.from_sec(value)))
+        assert Time.from_sec(value).to_sec() == genpy.Time.from_sec(value).to_sec()
+
+
+def serialised(msg):
+    buffer = io.BytesIO()
+    msg.serialize(buffer)
+    return buffer.getvalue()

@@ -9,7 +9,8 @@ the `mcap` package, sqlite3 with Python's sqlite3, both decoded by mcap_ros2's o
 decoder from the definitions stored in the bag. The course bags are checked once,
 converted at test time with rosbags-convert. Tests that need rosbags skip without it
 (they fail under CI=true, where the install step has run), except on a Python older than
-rosbags' 3.10, where ROS 2 bags cannot be supported.
+rosbags' 3.10, where ROS 2 bags cannot be supported. No ROS 1 package is needed: the ROS 1
+bags are read, and the hand-made messages built, by testsupport.ros1_messages.
 """
 
 import io
@@ -19,30 +20,32 @@ import sqlite3
 import subprocess
 import sys
 
-import genpy
 import numpy as np
 import pytest
-import rosbag
 import yaml
-from geometry_msgs.msg import PoseStamped, TransformStamped
-from sensor_msgs.msg import JointState
-from tf2_msgs.msg import TFMessage
-
 from conftest import course_bag, run_main, split_progress
-from testsupport.course_bags import REPO_ROOT
-from testsupport.rosbags_support import RosbagsMissing, require_rosbags
-from project1.tools import evaluate, odometry_from_bag, simulate_bag
-from project1.offline import bag_odometry
+
+from project1.bags import message_types
 from project1.bags.course import read_course_bag, write_course_bag, write_course_rosbag2
+from project1.bags.records import Connection, RawMessage
 from project1.core.config import OdometryNodeConfig
 from project1.core.frames import GroundTruthExtrinsics
 from project1.core.integration import IntegrationMethod
 from project1.core.kinematics import RobotGeometry
 from project1.core.params_file import load_params_file, write_params_file
-from project1.bags.records import Connection, RawMessage
+from project1.offline import bag_odometry
 from project1.sim.simulator import SimulationConfig, simulate
+from project1.tools import evaluate, odometry_from_bag, simulate_bag
 from project1_calibration.fit import calibrate, prepare_course
 from project1_calibration.tools.calibrate import calibrate_main
+from testsupport.course_bags import REPO_ROOT
+from testsupport.ros1_messages import Message, Time, message_class, read_messages
+from testsupport.rosbags_support import RosbagsMissing, require_rosbags
+
+JointState = message_class(message_types.JOINT_STATE)
+PoseStamped = message_class(message_types.POSE_STAMPED)
+TFMessage = message_class(message_types.TF_MESSAGE)
+TransformStamped = message_class(message_types.TF_MESSAGE, 'geometry_msgs/TransformStamped')
 
 TRUE_GEOMETRY = RobotGeometry(wheel_radius=0.0728, wheel_position_x=0.205,
                               wheel_position_y=0.162, encoder_cpr=38.6)
@@ -100,7 +103,8 @@ def recompressed_mcap(source, target, compression):
 
 
 def write_rosbag2(path, messages, storage='mcap'):
-    """A ROS 2 bag of genpy messages [(topic, msg, time ns)] through project1.bags.ros2_bag."""
+    """A ROS 2 bag of messages [(topic, msg, time ns)] (ros1_messages', genpy's alike)
+    through project1.bags.ros2_bag."""
     from project1.bags.ros2_bag import Rosbag2Writer
     connections = {}
 
@@ -272,12 +276,12 @@ def test_every_evaluate_figure_and_tum_file_equals_the_ros1_ones(bags, tmp_path,
 # --- odometry_from_bag ------------------------------------------------------------------------
 
 def plain(value):
-    """A message as nested dicts and lists, from genpy or mcap_ros2's decoder alike: times
-    as (sec, nanosec), std_msgs/Header without ROS 1's seq."""
-    if isinstance(value, (genpy.Time, genpy.Duration)):
+    """A message as nested dicts and lists, from ros1_messages' decoding or mcap_ros2's
+    alike: times as (sec, nanosec), std_msgs/Header without ROS 1's seq."""
+    if isinstance(value, Time):
         return (value.secs, value.nsecs)
-    if isinstance(value, genpy.Message):
-        return {name: plain(getattr(value, name)) for name in value.__slots__
+    if isinstance(value, Message):
+        return {name: plain(getattr(value, name)) for _, name in value._fields
                 if not (name == 'seq' and value._type == 'std_msgs/Header')}
     slots = getattr(type(value), '__slots__', None)
     if slots == ['sec', 'nanosec']:
@@ -292,11 +296,11 @@ def plain(value):
 
 
 def ros1_messages(path, topics):
-    """{topic: [(bag time ns, plain message)]} through rosbag's reader."""
+    """{topic: [(bag time ns, plain message)]} of a ROS 1 bag, decoded from the definitions
+    it holds (testsupport.ros1_messages, checked against rosbag's reading in test_offline)."""
     result = {topic: [] for topic in topics}
-    with rosbag.Bag(path) as bag:
-        for topic, msg, time in bag.read_messages(topics=list(topics)):
-            result[topic].append((time.to_nsec(), plain(msg)))
+    for topic, msg, time in read_messages(path, list(topics)):
+        result[topic].append((time.to_nsec(), plain(msg)))
     return result
 
 
@@ -405,7 +409,7 @@ def test_the_ros2_output_evaluates_like_the_ros1_output(bags, ros1_outputs, tmp_
 def transform(parent, child, stamp_ns, x):
     msg = TFMessage()
     t = TransformStamped()
-    t.header.stamp = genpy.Time.from_sec(stamp_ns * 1e-9)
+    t.header.stamp = Time.from_sec(stamp_ns * 1e-9)
     t.header.frame_id, t.child_frame_id = parent, child
     t.transform.translation.x = x
     t.transform.rotation.w = 1.0
@@ -420,11 +424,11 @@ def test_an_input_odometry_transform_is_replaced_other_transforms_stay(bags, tmp
         time_ns = recording_start + k * 100000000
         extra.append(('/tf', transform('map', 'odom', time_ns, 1.0), time_ns))
         extra.append(('/tf', transform('odom', 'base_link', time_ns, 5.0), time_ns + 1))
-    with rosbag.Bag(bags['a.bag']) as bag:
-        inputs = [(topic, msg, time.to_nsec()) for topic, msg, time in bag.read_messages()]
+    inputs = [(topic, msg, time.to_nsec()) for topic, msg, time in read_messages(bags['a.bag'])]
     source = write_rosbag2(tmp_path / 'with_tf', sorted(inputs + extra, key=lambda m: m[2]))
     out = str(tmp_path / 'out')
-    summary = bag_odometry.odometry_from_bag(source, out, OdometryNodeConfig(geometry=TRUE_GEOMETRY))
+    summary = bag_odometry.odometry_from_bag(source, out,
+                                             OdometryNodeConfig(geometry=TRUE_GEOMETRY))
     assert summary.replaced == 20
     got, _ = rosbag2_messages(out, ('/tf',))
     frames = [[(t['header']['frame_id'], t['child_frame_id'], t['transform']['translation']['x'])
@@ -527,14 +531,14 @@ def _another_database(bags, directory):
 
 def _wheel_topic_of_another_type(bags, directory):
     msg = PoseStamped()
-    msg.header.stamp = genpy.Time(100, 0)
+    msg.header.stamp = Time(100, 0)
     return write_rosbag2(directory / 'wrong_type', [('/wheel_states', msg, 100000000000),
                                                     ('/robot/pose', msg, 100000000001)])
 
 
 def _pose_topic_of_another_type(bags, directory):
     msg = JointState()
-    msg.header.stamp = genpy.Time(100, 0)
+    msg.header.stamp = Time(100, 0)
     msg.name = ['front_left', 'front_right', 'rear_left', 'rear_right']
     msg.position = [0.0] * 4
     return write_rosbag2(directory / 'wrong_pose_type', [('/wheel_states', msg, 100000000000),

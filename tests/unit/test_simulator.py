@@ -7,18 +7,30 @@ import subprocess
 
 import numpy as np
 import pytest
-import rosbag
 import yaml
+from conftest import needs_ros
 
+from project1.bags import access
 from project1.bags.course import read_course_bag, write_course_bag
 from project1.core.frames import GroundTruthExtrinsics, compose
 from project1.core.integration import IntegrationMethod
 from project1.core.kinematics import WHEELS, MecanumKinematics, RobotGeometry
 from project1.core.odometry import Event, WheelOdometry
 from project1.core.params_file import load_params_file, write_params_file
-from project1.sim.simulator import TRAJECTORIES, Recording, SimulationConfig, simulate, \
-    true_params_path
+from project1.sim.simulator import (
+    TRAJECTORIES,
+    Recording,
+    SimulationConfig,
+    simulate,
+    true_params_path,
+)
 from project1.tools.simulate_bag import main
+from testsupport import ros1_messages
+
+try:  # ROS 1: the bags read through rosbag's own reader (else through ros1_messages')
+    import rosbag
+except ImportError:
+    rosbag = None
 
 TRUE_GEOMETRY = RobotGeometry(wheel_radius=0.0725, wheel_position_x=0.205,
                               wheel_position_y=0.165, encoder_cpr=38.0, gear_ratio=5.0)
@@ -63,30 +75,41 @@ def test_deterministic_for_a_seed(recordings):
     assert not np.array_equal(other.wheel_position[-1], recordings['line'].wheel_position[-1])
 
 
+def bag_contents(path):
+    """({topic: type}, [(topic, message, record time)]) of a bag, through rosbag's reader
+    (with ROS) or testsupport.ros1_messages' (messages decoded from their definitions)."""
+    if rosbag is not None:
+        with rosbag.Bag(str(path)) as bag:
+            return ({topic: t.msg_type for topic, t in
+                     bag.get_type_and_topic_info().topics.items()}, list(bag.read_messages()))
+    with access.open_raw_bag(path) as bag:
+        types = bag.topic_types()
+    return types, ros1_messages.read_messages(path)
+
+
 @pytest.mark.parametrize('trajectory', TRAJECTORIES)
 def test_course_format_messages(bags, trajectory):
-    with rosbag.Bag(str(bags[trajectory])) as bag:
-        info = bag.get_type_and_topic_info().topics
-        assert {topic: t.msg_type for topic, t in info.items()} == {
-            '/wheel_states': 'sensor_msgs/JointState', '/robot/pose': 'geometry_msgs/PoseStamped'}
-        seqs, last_record_time = {}, None
-        for topic, msg, record_time in bag.read_messages():
-            if last_record_time is not None:
-                assert record_time >= last_record_time
-            last_record_time = record_time
-            if topic == '/wheel_states':
-                assert msg.name == list(WHEELS)
-                assert msg.header.frame_id == 'base_link'
-                assert len(msg.position) == len(msg.velocity) == 4 and len(msg.effort) == 0
-            else:
-                assert msg.header.frame_id == 'world'
-                q = msg.pose.orientation
-                assert math.isclose(q.x ** 2 + q.y ** 2 + q.z ** 2 + q.w ** 2, 1.0, rel_tol=1e-12)
-            # the recorder sees a message within a few ms of its (wheel-clock) time
-            stamp = msg.header.stamp.to_sec() - (
-                TRUE_EXTRINSICS.time_offset if topic == '/robot/pose' else 0.0)
-            assert 0.0 <= record_time.to_sec() - stamp < 0.005
-            seqs.setdefault(topic, []).append(msg.header.seq)
+    types, messages = bag_contents(bags[trajectory])
+    assert types == {'/wheel_states': 'sensor_msgs/JointState',
+                     '/robot/pose': 'geometry_msgs/PoseStamped'}
+    seqs, last_record_time = {}, None
+    for topic, msg, record_time in messages:
+        if last_record_time is not None:
+            assert record_time >= last_record_time
+        last_record_time = record_time
+        if topic == '/wheel_states':
+            assert msg.name == list(WHEELS)
+            assert msg.header.frame_id == 'base_link'
+            assert len(msg.position) == len(msg.velocity) == 4 and len(msg.effort) == 0
+        else:
+            assert msg.header.frame_id == 'world'
+            q = msg.pose.orientation
+            assert math.isclose(q.x ** 2 + q.y ** 2 + q.z ** 2 + q.w ** 2, 1.0, rel_tol=1e-12)
+        # the recorder sees a message within a few ms of its (wheel-clock) time
+        stamp = msg.header.stamp.to_sec() - (
+            TRUE_EXTRINSICS.time_offset if topic == '/robot/pose' else 0.0)
+        assert 0.0 <= record_time.to_sec() - stamp < 0.005
+        seqs.setdefault(topic, []).append(msg.header.seq)
     for seq in seqs.values():
         assert seq == list(range(seq[0], seq[0] + len(seq)))
 
@@ -314,6 +337,7 @@ def test_unseen_yaw_turns_the_robot_and_not_its_wheels(trajectory):
     assert extra == pytest.approx(per_forward * forward + per_left * left, abs=2e-4)
 
 
+@needs_ros
 @pytest.mark.skipif(shutil.which('rosrun') is None, reason='needs the ROS environment')
 def test_rosrun_simulate_bag(tmp_path):
     out = tmp_path / 'cli.bag'

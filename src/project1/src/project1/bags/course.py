@@ -1,11 +1,13 @@
-"""Reading and writing bags in the course format (no master, no rospy).
+"""Reading and writing bags in the course format (no master, no ROS packages at all).
 
 The course format: ``/wheel_states`` sensor_msgs/JointState (cumulative encoder ticks in
 ``position``, motor rad/min in ``velocity``, joints found by name) and ``/robot/pose``
 geometry_msgs/PoseStamped (the OptiTrack marker in ``world``). ``read_course_bag`` turns
 such a bag into numpy arrays for offline work (calibration, evaluation, tests), reading it
-through project1.bags.ros1_bag (the streaming reader; rosbag's API for the bags it leaves to it);
-``write_course_bag`` writes a simulated recording (project1.sim.simulator) in that format.
+through project1.bags.ros1_bag (the streaming reader; rosbag's API for the bags it leaves to it)
+or project1.bags.ros2_bag; ``write_course_bag`` writes a simulated recording
+(project1.sim.simulator) in that format. The messages are read and written in their wire
+format by project1.bags.wire, byte for byte what genpy and rosbag read and write.
 """
 
 from __future__ import annotations
@@ -14,24 +16,30 @@ import math
 from dataclasses import dataclass
 from typing import Optional
 
-from project1.core.interface import POSE_TOPIC, WHEEL_TOPIC
+from project1.bags.access import open_raw_bag
+from project1.bags.message_types import JOINT_STATE, POSE_STAMPED
+from project1.bags.records import Connection, CourseBagError, RawMessage, with_progress
+from project1.bags.ros1_bag import ROSBAG_WRITER_LAYOUT, BagWriter
+from project1.bags.ros2_bag import Rosbag2Writer
+from project1.bags.wire import (
+    JointStateReader,
+    JointStateWriter,
+    PoseStampedReader,
+    PoseStampedWriter,
+    WireError,
+    stamp_from_seconds,
+)
 from project1.core.frames import yaw_from_quaternion
+from project1.core.interface import POSE_TOPIC, WHEEL_TOPIC
 from project1.core.kinematics import WHEELS
 from project1.core.lazy_numpy import np
-from project1.bags.message_types import JOINT_STATE, POSE_STAMPED
 from project1.core.odometry import Skip, WheelReader
-from project1.core.stamps import seconds
-from project1.bags.wire import JointStateReader, WireError
-from project1.bags.access import open_raw_bag
-from project1.bags.records import CourseBagError
+from project1.core.stamps import NANOSECONDS, seconds
 
 WHEEL_TYPE = 'sensor_msgs/JointState'
 POSE_TYPE = 'geometry_msgs/PoseStamped'
 WHEEL_FRAME = 'base_link'
 WORLD_FRAME = 'world'
-
-# rosbag is imported where it is used: it costs a tenth of a second at start-up, which
-# tools that only need this module's names and errors (odometry_from_bag) do not pay.
 
 NON_FINITE_POSE = 'ground truth: a pose is NaN or infinite'
 PROGRESS_EVERY = 500  # messages between progress calls while writing
@@ -102,21 +110,22 @@ class _WheelCollector:
 
 
 class PoseCollector:
-    """PoseStamped messages in, a PoseSeries out (NaN poses left out and counted)."""
+    """PoseStamped messages in (the fields of wire.PoseStampedReader.read), a PoseSeries
+    out (NaN poses left out and counted)."""
 
     def __init__(self):
         self.rows = []  # stamp, x, y, z, qx, qy, qz, qw
         self.frame_id = None
         self.non_finite = 0
 
-    def add(self, msg):
-        p, q = msg.pose.position, msg.pose.orientation
-        row = (msg.header.stamp.to_sec(), p.x, p.y, p.z, q.x, q.y, q.z, q.w)
+    def add(self, stamp, frame_id, x, y, z, qx, qy, qz, qw):
+        """One PoseStamped's fields, ``stamp`` in ns."""
+        row = (seconds(stamp), x, y, z, qx, qy, qz, qw)
         if not all(math.isfinite(v) for v in row):
             self.non_finite += 1
             return
         if self.frame_id is None:
-            self.frame_id = msg.header.frame_id
+            self.frame_id = frame_id
         self.rows.append(row)
 
     def series(self):
@@ -151,7 +160,8 @@ def check_topic(path, types, topic, expected_type, required):
 
 def check_definition(path, bag, topic, msg_type):
     """CourseBagError unless every connection of ``topic`` carries ``msg_type``'s own
-    definition (md5sum): the messages are decoded with the installed class."""
+    definition (md5sum; ``msg_type`` a message_types.MessageType): the messages are decoded
+    as that definition lays them out."""
     for connection in bag.connections:
         md5sum = connection.header.get(b'md5sum', b'').decode()
         if connection.topic == topic and md5sum not in (msg_type._md5sum, '*'):
@@ -160,16 +170,14 @@ def check_definition(path, bag, topic, msg_type):
                                  % (path, topic, msg_type._type, md5sum, msg_type._md5sum))
 
 
-def decode_message(path, message, msg_type):
-    """The ``msg_type`` message of a rawbag.RawMessage; CourseBagError if it does not
-    deserialise."""
-    msg = msg_type()
+def decode_message(path, message, read):
+    """``read(data)`` of a RawMessage's bytes (a project1.bags.wire reader's ``read``);
+    CourseBagError if they do not deserialise."""
     try:
-        msg.deserialize(bytes(message.data))
-    except Exception as error:  # genpy raises struct.error, DeserializationError, ...
+        return read(message.data)
+    except WireError as error:
         raise CourseBagError('%s: a %s message cannot be decoded (%s)'
                              % (path, message.connection.topic, error))
-    return msg
 
 
 def read_course_bag(path, wheel_topic=WHEEL_TOPIC, pose_topic=POSE_TOPIC,
@@ -190,7 +198,7 @@ def read_course_bag(path, wheel_topic=WHEEL_TOPIC, pose_topic=POSE_TOPIC,
         if has_pose:
             check_definition(path, bag, pose_topic, POSE_STAMPED)
         wanted = [wheel_topic] + ([pose_topic] if has_pose else [])
-        joint_states = JointStateReader()
+        joint_states, read_pose = JointStateReader(), PoseStampedReader().read
         for message in bag.messages(wanted, progress):
             if message.connection.topic == wheel_topic:
                 try:
@@ -198,7 +206,7 @@ def read_course_bag(path, wheel_topic=WHEEL_TOPIC, pose_topic=POSE_TOPIC,
                 except WireError:
                     wheels.skipped[UNDECODABLE] = wheels.skipped.get(UNDECODABLE, 0) + 1
             else:
-                poses.add(decode_message(path, message, _pose_stamped()))
+                poses.add(*decode_message(path, message, read_pose))
     if not wheels.stamps:
         raise no_usable_messages(path, wheel_topic, wheels.skipped)
     skipped = dict(wheels.skipped)
@@ -208,62 +216,56 @@ def read_course_bag(path, wheel_topic=WHEEL_TOPIC, pose_topic=POSE_TOPIC,
     return CourseData(str(path), wheels.series(), ground_truth, skipped)
 
 
-def _pose_stamped():
-    # genpy's message classes, imported where messages are decoded or built: their import
-    # (genpy, numpy) is not for tools that only need this module's names and checks
-    from geometry_msgs.msg import PoseStamped
-    return PoseStamped
+def _connection(topic, msg_type):
+    """The connection rosbag's writer records for a topic of a message class: its header
+    fields, in rosbag's order."""
+    return Connection(topic, {b'topic': topic.encode(), b'type': msg_type._type.encode(),
+                              b'md5sum': msg_type._md5sum.encode(),
+                              b'message_definition': msg_type._full_text.encode()})
 
 
-def _time(seconds):
-    import genpy
-    return genpy.Time.from_sec(float(seconds))
-
-
-def _wheel_messages(recording):
-    from sensor_msgs.msg import JointState
+def _course_messages(recording):
+    """The RawMessages of a simulator.Recording in record-time order (at equal times the
+    wheels first): ``/wheel_states`` JointStates and ``/robot/pose`` PoseStampeds, their
+    header seq counting from 0, stamps and record times from float seconds as genpy's
+    Time.from_sec makes them."""
+    wheel_connection = _connection(WHEEL_TOPIC, JOINT_STATE)
+    joint_state = JointStateWriter(WHEEL_FRAME, list(WHEELS))
+    timed = []
     for seq, (stamp, ticks, rpm) in enumerate(zip(recording.wheel_stamps,
-                                                  recording.wheel_position,
-                                                  recording.wheel_velocity)):
-        msg = JointState()
-        msg.header.seq = seq
-        msg.header.stamp = _time(stamp)
-        msg.header.frame_id = WHEEL_FRAME
-        msg.name = list(WHEELS)
-        msg.position = [float(v) for v in ticks]
-        msg.velocity = [float(v) for v in rpm]
-        yield stamp + WHEEL_RECORD_LATENCY, WHEEL_TOPIC, msg
-
-
-def _pose_messages(recording):
-    PoseStamped = _pose_stamped()
+                                                  recording.wheel_position.tolist(),
+                                                  recording.wheel_velocity.tolist())):
+        timed.append((stamp + WHEEL_RECORD_LATENCY, wheel_connection,
+                      joint_state.write(seq, stamp_from_seconds(stamp), ticks, rpm)))
+    pose_connection = _connection(POSE_TOPIC, POSE_STAMPED)
+    pose_stamped = PoseStampedWriter(WORLD_FRAME)
     for seq, (stamp, receive, position, orientation) in enumerate(zip(
-            recording.gt_stamps, recording.gt_true_times, recording.gt_position,
-            recording.gt_orientation)):
-        msg = PoseStamped()
-        msg.header.seq = seq
-        msg.header.stamp = _time(stamp)
-        msg.header.frame_id = WORLD_FRAME
-        p, q = msg.pose.position, msg.pose.orientation
-        p.x, p.y, p.z = (float(v) for v in position)
-        q.x, q.y, q.z, q.w = (float(v) for v in orientation)
+            recording.gt_stamps, recording.gt_true_times, recording.gt_position.tolist(),
+            recording.gt_orientation.tolist())):
         # Recorded on the wheel clock, when the sample reached the recorder.
-        yield receive + POSE_RECORD_LATENCY, POSE_TOPIC, msg
+        timed.append((receive + POSE_RECORD_LATENCY, pose_connection,
+                      pose_stamped.write(seq, stamp_from_seconds(stamp), *position,
+                                         *orientation)))
+    timed.sort(key=lambda item: item[0])  # stable: wheels before poses at equal times
+    messages = []
+    for record_time, connection, data in timed:
+        secs, nsecs = divmod(stamp_from_seconds(record_time), NANOSECONDS)
+        messages.append(RawMessage(connection, secs, nsecs, data))
+    return messages
 
 
 def write_course_bag(path, recording, progress=None):
-    """Writes a simulator.Recording as a course bag, messages in record-time order."""
-    import rosbag
-    wheel = list(_wheel_messages(recording))
-    pose = list(_pose_messages(recording))
-    messages = sorted(wheel + pose, key=lambda item: item[0])
+    """Writes a simulator.Recording as a course bag (ROS 1, project1.bags.ros1_bag's
+    writer), messages in record-time order: byte for byte the bag rosbag's writer makes of
+    the same genpy messages."""
+    messages = _course_messages(recording)
     total = len(messages)
     try:
-        with rosbag.Bag(str(path), 'w') as bag:
+        with BagWriter(str(path), index_fields=ROSBAG_WRITER_LAYOUT) as bag:
             if progress:
                 progress(0, total)
-            for done, (record_time, topic, msg) in enumerate(messages, 1):
-                bag.write(topic, msg, _time(record_time))
+            for done, message in enumerate(messages, 1):
+                bag.write(message)
                 if progress and done % PROGRESS_EVERY == 0:
                     progress(done, total)
     except OSError as error:
@@ -276,25 +278,6 @@ def write_course_rosbag2(path, recording, storage='mcap', progress=None):
     """Writes a simulator.Recording as a ROS 2 bag (a new rosbag2 directory in ``storage``,
     'sqlite3' or 'mcap', through project1.bags.ros2_bag): the messages and record times of
     ``write_course_bag``, in CDR."""
-    import io
-    from project1.bags.records import Connection, RawMessage, with_progress
-    from project1.bags.ros2_bag import Rosbag2Writer
-    connections = {}
-
-    def raw_messages(messages):
-        for record_time, topic, msg in messages:
-            connection = connections.get(topic)
-            if connection is None:
-                connection = connections[topic] = Connection(topic, {
-                    b'topic': topic.encode(), b'type': msg._type.encode(),
-                    b'md5sum': msg._md5sum.encode(),
-                    b'message_definition': msg._full_text.encode()})
-            buffer = io.BytesIO()
-            msg.serialize(buffer)
-            time = _time(record_time)
-            yield RawMessage(connection, time.secs, time.nsecs, buffer.getvalue())
-
-    messages = sorted(list(_wheel_messages(recording)) + list(_pose_messages(recording)),
-                      key=lambda item: item[0])
+    messages = _course_messages(recording)
     with Rosbag2Writer(path, storage) as writer:
-        writer.write_all(with_progress(raw_messages(messages), len(messages), progress))
+        writer.write_all(with_progress(messages, len(messages), progress))

@@ -21,8 +21,11 @@ own format (http://wiki.ros.org/Bags/Format/2.0), one chunk at a time:
 
 Bags this reader does not parse itself (compressed or encrypted chunks, other versions)
 are read through rosbag's API instead, by the same interface; unreadable or unindexed
-files raise CourseBagError with rosbag's reason, in one line. ROS 2 bags (rosbag2) are
-read and written by project1.bags.ros2_bag, by the same interfaces, with ROS 1 bytes.
+files raise CourseBagError with rosbag's reason, in one line. rosbag is the one ROS
+package this module may use, imported only for those bags: without it (a plain Python
+install of the package, no ROS) they raise CourseBagError saying in one line that they need
+rosbag, and unreadable files give this reader's own reason. ROS 2 bags (rosbag2) are read
+and written by project1.bags.ros2_bag, by the same interfaces, with ROS 1 bytes.
 """
 
 import bisect
@@ -53,11 +56,20 @@ _TIME = struct.Struct('<II')
 _TIME_AND_LENGTH = struct.Struct('<III')
 _PAIR = struct.Struct('<II')
 _INDEX_ENTRY = struct.Struct('<III')  # secs, nsecs, offset in the chunk
+# The header fields of an index data record, in the order `rosbag reindex` writes them
+# (BagWriter's default), or rosbag's own writer (rosbag.Bag.write): the one difference
+# between the two in a bag written in time order.
+REINDEX_LAYOUT = (b'op', b'ver', b'conn', b'count')
+ROSBAG_WRITER_LAYOUT = (b'op', b'conn', b'ver', b'count')
 
 
 def open_bag(path):
-    """rosbag.Bag opened for reading; CourseBagError saying in one line why it cannot be."""
-    import rosbag  # a tenth of a second at start-up: only for the bags that need it
+    """rosbag.Bag opened for reading; CourseBagError saying in one line why it cannot be
+    (rosbag's reason; without rosbag, why the plain reader cannot read it)."""
+    try:
+        import rosbag  # a tenth of a second at start-up: only for the bags that need it
+    except ImportError:
+        raise CourseBagError(_without_rosbag(path)) from None
     try:
         return rosbag.Bag(str(path), 'r')
     except rosbag.ROSBagUnindexedException:
@@ -72,7 +84,31 @@ def open_bag(path):
 
 
 class FastPathUnavailable(Exception):
-    """The file is not the plain kind this reader parses itself: use rosbag's reader."""
+    """The file is not the plain kind this reader parses itself: use rosbag's reader.
+    ``reason``: the one-line CourseBagError text when rosbag is not installed (it would
+    read the bag, or say why not), None when rosbag's own words are wanted."""
+
+    def __init__(self, reason=None):
+        super().__init__(reason)
+        self.reason = reason
+
+
+def _without_rosbag(path):
+    """The one line of a bag the plain reader leaves to rosbag, which is not installed."""
+    try:
+        RawBagReader(path).close()
+    except FastPathUnavailable as unavailable:
+        if unavailable.reason:
+            return unavailable.reason
+        return '%s: not a readable bag (rosbag, not installed here, would say why)' % path
+    # plain enough: only a reading asked of rosbag's API (for comparisons) comes here
+    return ('%s: reading it through rosbag\'s API needs rosbag, ROS 1\'s Python package, '
+            'which is not installed' % path)
+
+
+def _needs_rosbag(path, what):
+    return ('%s: %s: reading such a bag needs rosbag, ROS 1\'s Python package, which is not '
+            'installed' % (path, what))
 
 
 @dataclass
@@ -148,30 +184,40 @@ class RawBagReader:
         self.path = str(path)
         try:
             self._file = open(path, 'rb')
-        except OSError:
-            raise FastPathUnavailable()  # rosbag's open says why, in its words
+        except OSError as error:  # rosbag's open says why, in its words; else these
+            raise FastPathUnavailable('cannot open bag %s: %s' % (path, error.strerror or error))
         try:
             self._read_index()
-        except (struct.error, KeyError, ValueError, IndexError):
+        except (struct.error, KeyError, ValueError, IndexError) as error:
             self._file.close()
-            raise FastPathUnavailable()  # damaged: rosbag's reader reports how
+            # damaged: rosbag's reader reports how
+            raise FastPathUnavailable('%s: not a readable bag (damaged: %s)' % (path, error))
         except FastPathUnavailable:
             self._file.close()
             raise
 
     def _read_index(self):
-        stream = self._file
-        if stream.read(len(MAGIC)) != MAGIC:
-            raise FastPathUnavailable()
+        stream, path = self._file, self.path
+        magic = stream.read(len(MAGIC))
+        if magic != MAGIC:
+            if magic.startswith(MAGIC[:len('#ROSBAG V')]):
+                raise FastPathUnavailable(_needs_rosbag(path, 'a bag of format version %s'
+                                                        % magic[9:].decode('ascii', 'replace')
+                                                        .strip()))
+            raise FastPathUnavailable('%s: not a readable bag (no rosbag version line)' % path)
         fields, _ = _read_record_header(stream)
-        if _op(fields) != OP_FILE_HEADER \
-                or bytes(fields.get(b'encryptor', b'')) not in (b'', b'rosbag/NoEncryptor'):
-            raise FastPathUnavailable()
+        if _op(fields) != OP_FILE_HEADER:
+            raise ValueError('no file header record')
+        if bytes(fields.get(b'encryptor', b'')) not in (b'', b'rosbag/NoEncryptor'):
+            raise FastPathUnavailable(_needs_rosbag(path, 'an encrypted bag (%s)' % bytes(
+                fields[b'encryptor']).decode('utf-8', 'replace')))
         (index_position,) = _UINT64.unpack(fields[b'index_pos'])
         chunk_count = _uint32(fields[b'chunk_count'])
         size = os.fstat(stream.fileno()).st_size
         if index_position == 0 or index_position > size:
-            raise FastPathUnavailable()  # unindexed or cut short: rosbag says which
+            # unindexed or cut short: rosbag says which
+            raise FastPathUnavailable('%s: the bag is not indexed (run: rosbag reindex %s)'
+                                      % (path, path))
         stream.seek(index_position)
         index = memoryview(stream.read())
         connections, chunks = {}, []
@@ -186,7 +232,9 @@ class RawBagReader:
                     bytes(fields[b'topic']).decode(), header)
             elif op == OP_CHUNK_INFO:
                 if _uint32(fields[b'ver']) != 1:
-                    raise FastPathUnavailable()
+                    raise FastPathUnavailable(_needs_rosbag(path, 'chunk info records of '
+                                                            'version %d' % _uint32(
+                                                                fields[b'ver'])))
                 counts = dict(_PAIR.iter_unpack(index[start:end]))
                 if len(counts) != _uint32(fields[b'count']):
                     raise ValueError('chunk info count')
@@ -195,15 +243,20 @@ class RawBagReader:
                                      _time_ns(fields[b'end_time']), counts))
             position = end
         if len(chunks) != chunk_count:
-            raise FastPathUnavailable()
+            raise FastPathUnavailable('%s: the bag is not indexed (its index has %d of its %d '
+                                      'chunks; run: rosbag reindex %s)'
+                                      % (path, len(chunks), chunk_count, path))
         chunks.sort(key=lambda chunk: chunk.position)
         for k, chunk in enumerate(chunks):
             stream.seek(chunk.position)
             fields, length = _read_record_header(stream)
             if _op(fields) != OP_CHUNK:
                 raise ValueError('no chunk record at a chunk position')
-            if bytes(fields[b'compression']) != b'none':
-                raise FastPathUnavailable()
+            compression = bytes(fields[b'compression'])
+            if compression != b'none':
+                raise FastPathUnavailable(_needs_rosbag(path, 'a bag of %s-compressed chunks'
+                                                        % compression.decode('utf-8',
+                                                                             'replace')))
             chunk.data_start = stream.tell()
             chunk.data_end = chunk.data_start + length
             chunk.records_end = chunks[k + 1].position if k + 1 < len(chunks) \
@@ -303,8 +356,9 @@ class RawBagReader:
                 cid = _uint32(fields[b'conn'])
                 if cid in wanted:
                     count = len(entries)
-                    entries += [(secs * NANOSECONDS + nsecs, offset, cid, secs, nsecs) for secs, nsecs,
-                                offset in _INDEX_ENTRY.iter_unpack(view[start:end])]
+                    entries += [(secs * NANOSECONDS + nsecs, offset, cid, secs, nsecs)
+                                for secs, nsecs, offset
+                                in _INDEX_ENTRY.iter_unpack(view[start:end])]
                     if len(entries) - count != chunk.counts.get(cid):
                         raise ValueError('index and chunk info disagree on connection %d'
                                          % cid)
@@ -421,9 +475,10 @@ class BagWriter:
     at the end when it closes; left by an exception, the file stays unindexed (``rosbag
     reindex`` can recover what was written). OSError when the file cannot be written."""
 
-    def __init__(self, path, chunk_threshold=CHUNK_THRESHOLD):
+    def __init__(self, path, chunk_threshold=CHUNK_THRESHOLD, index_fields=REINDEX_LAYOUT):
         self.path = str(path)
         self.chunk_threshold = chunk_threshold
+        self._index_fields = index_fields
         self.count = 0
         self._ids = {}           # id(Connection) -> (its id in this bag, record prefix)
         self._connections = []   # in id order
@@ -489,12 +544,13 @@ class BagWriter:
             start = first if start is None or first < start else start
             end = last if end is None or last > end else end
             counts[connection_id] = len(entries)
-            out.write(_record([(b'op', bytes([OP_INDEX_DATA])), (b'ver', _UINT32.pack(1)),
-                               (b'conn', _UINT32.pack(connection_id)),
-                               (b'count', _UINT32.pack(len(entries)))],
+            fields = {b'op': bytes([OP_INDEX_DATA]), b'ver': _UINT32.pack(1),
+                      b'conn': _UINT32.pack(connection_id),
+                      b'count': _UINT32.pack(len(entries))}
+            out.write(_record([(name, fields[name]) for name in self._index_fields],
                               b''.join([pack(*entry) for entry in entries])))
-        self._chunk_infos.append((position, start[0] * NANOSECONDS + start[1], end[0] * NANOSECONDS + end[1],
-                                  counts))
+        self._chunk_infos.append((position, start[0] * NANOSECONDS + start[1],
+                                  end[0] * NANOSECONDS + end[1], counts))
         self._new_chunk()
 
     def close(self):

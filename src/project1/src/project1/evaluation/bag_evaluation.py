@@ -6,7 +6,8 @@ the node's own pipeline (project1.core.pipeline) for each subject (parameters an
 The errors are project1.evaluation.metrics's: odom aligned to the world on the first
 ground-truth pose through the marker extrinsics, the marker pose predicted and compared at
 each ground-truth sample; relative errors over pairs of samples 1 s and 1 m apart. Outputs:
-the report's lines, trajectory and error PNGs, and TUM files of the compared poses.
+the report's lines, trajectory and error PNGs, and TUM files of the compared poses. The
+messages are read in their wire format (project1.bags.wire): no ROS package is needed.
 """
 
 import math
@@ -14,23 +15,36 @@ import os
 from dataclasses import dataclass, field
 
 import numpy as np
-from geometry_msgs.msg import PoseStamped
-from nav_msgs.msg import Odometry
-from sensor_msgs.msg import JointState
 
-from project1.core.interface import POSE_TOPIC, WHEEL_TOPIC
-from project1.bags.course import POSE_TYPE, UNDECODABLE, WHEEL_TYPE, PoseCollector, check_definition, check_topic, decode_message, no_usable_messages
-from project1.evaluation.metrics import (EvaluationError, Trajectory, evaluate, ground_truth_samples,
-                         increasing_stamps, marker_poses, relative_error, write_tum)
-from project1.core.frames import GroundTruthExtrinsics, yaw_from_quaternion
+from project1.bags.access import bag_name, open_raw_bag
+from project1.bags.course import (
+    POSE_TYPE,
+    UNDECODABLE,
+    WHEEL_TYPE,
+    PoseCollector,
+    check_definition,
+    check_topic,
+    decode_message,
+    no_usable_messages,
+)
+from project1.bags.message_types import JOINT_STATE, ODOMETRY, POSE_STAMPED
+from project1.bags.wire import JointStateReader, OdometryReader, PoseStampedReader, WireError
 from project1.core.config import OdometryNodeConfig
+from project1.core.frames import GroundTruthExtrinsics, yaw_from_quaternion
 from project1.core.integration import IntegrationMethod
-from project1.core.interface import ODOM_TOPIC
-from project1.bags.wire import JointStateReader, WireError
+from project1.core.interface import ODOM_TOPIC, POSE_TOPIC, WHEEL_TOPIC
 from project1.core.pipeline import OdometryPipeline
 from project1.core.stamps import seconds
-from project1.bags.access import open_raw_bag
-from project1.bags.access import bag_name
+from project1.evaluation.metrics import (
+    EvaluationError,
+    Trajectory,
+    evaluate,
+    ground_truth_samples,
+    increasing_stamps,
+    marker_poses,
+    relative_error,
+    write_tum,
+)
 
 ODOM_TYPE = 'nav_msgs/Odometry'
 RELATIVE_SECONDS = 1.0
@@ -122,9 +136,10 @@ class _OdometryRun:
         return text + ('; wheel messages skipped: %s' % skipped if skipped else '')
 
 
-def _odometry_row(msg):
-    p, q = msg.pose.pose.position, msg.pose.pose.orientation
-    return (msg.header.stamp.to_sec(), p.x, p.y, float(yaw_from_quaternion(q.x, q.y, q.z, q.w)))
+def _odometry_row(fields):
+    """(stamp s, x, y, yaw) of an OdometryReader's fields."""
+    stamp, _, _, x, y, _, qx, qy, qz, qw = fields
+    return (seconds(stamp), x, y, float(yaw_from_quaternion(qx, qy, qz, qw)))
 
 
 def _recorded_trajectory(path, rows, topic):
@@ -138,29 +153,31 @@ def _recorded_trajectory(path, rows, topic):
 
 def evaluate_subjects(bag, subjects, odom_topic=ODOM_TOPIC, wheel_topic=WHEEL_TOPIC,
                       pose_topic=POSE_TOPIC, progress=None):
-    """[BagEvaluation] of each Subject, in order, over an open rawbag reader, read once:
-    CourseBagError or EvaluationError in one line. ``progress``: the reader's callable."""
+    """[BagEvaluation] of each Subject, in order, over an open bag reader
+    (bags.access.open_raw_bag), read once: CourseBagError or EvaluationError in one line.
+    ``progress``: the reader's callable."""
     path = bag.path
     types = bag.topic_types()
     check_topic(path, types, pose_topic, POSE_TYPE, required=True)
-    check_definition(path, bag, pose_topic, PoseStamped)
+    check_definition(path, bag, pose_topic, POSE_STAMPED)
     topics = [pose_topic]
     if any(subject.config is None for subject in subjects):
         check_topic(path, types, odom_topic, ODOM_TYPE, required=True)
-        check_definition(path, bag, odom_topic, Odometry)
+        check_definition(path, bag, odom_topic, ODOMETRY)
         topics.append(odom_topic)
     runs = [_OdometryRun(subject) for subject in subjects if subject.config is not None]
     if runs:
         check_topic(path, types, wheel_topic, WHEEL_TYPE, required=True)
-        check_definition(path, bag, wheel_topic, JointState)
+        check_definition(path, bag, wheel_topic, JOINT_STATE)
         topics.append(wheel_topic)
     poses = PoseCollector()
     recorded = []
     joint_states = JointStateReader()
+    read_pose, read_odometry = PoseStampedReader().read, OdometryReader().read
     for message in bag.messages(topics, progress):
         topic = message.connection.topic
         if topic == pose_topic:
-            poses.add(decode_message(path, message, PoseStamped))
+            poses.add(*decode_message(path, message, read_pose))
         elif topic == wheel_topic:
             try:
                 fields = joint_states.read(message.data)
@@ -169,7 +186,7 @@ def evaluate_subjects(bag, subjects, odom_topic=ODOM_TOPIC, wheel_topic=WHEEL_TO
             for run in runs:
                 run.update(fields)
         else:
-            recorded.append(_odometry_row(decode_message(path, message, Odometry)))
+            recorded.append(_odometry_row(decode_message(path, message, read_odometry)))
     if not poses.rows:
         raise EvaluationError('%s: no usable %s message: nothing to evaluate against'
                               % (path, pose_topic))
@@ -330,7 +347,10 @@ def write_tum_outputs(paths, results):
 def write_plots(paths, evaluations, name, frame_id='world', what='odometry'):
     """Trajectory and error PNGs (``output_paths``) of {label: Evaluation} for the bag called
     ``name``; the titles call the odometry ``what``."""
-    from project1.evaluation.plotting import plot_errors, plot_trajectories  # matplotlib: only when plotting
+    from project1.evaluation.plotting import (  # matplotlib: only when plotting
+        plot_errors,
+        plot_trajectories,
+    )
     return [plot_trajectories(paths['trajectory'], evaluations,
                               '%s: %s over ground truth' % (name, what), frame_id),
             plot_errors(paths['errors'], evaluations,

@@ -298,7 +298,7 @@ def evaluate(trajectory, ground_truth, extrinsics=None):
         anchor_samples=match.anchor_samples, truth_yaw=match.yaw)
 
 
-# --- relative errors and TUM export (the evaluate command, project1.evaluation.bag_evaluation) ----------
+# --- relative errors and TUM export (the evaluate command, evaluation.bag_evaluation) ----
 
 def marker_poses(evaluation):
     """((x, y, yaw) measured, (x, y, yaw) predicted) marker poses at the samples."""

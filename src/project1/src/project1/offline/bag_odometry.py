@@ -1,16 +1,16 @@
 """The live node's outputs computed over a bag, without a master: the offline front end
 behind the ``odometry_from_bag`` command (project1.tools.odometry_from_bag).
 
-The same pipeline (project1.core.pipeline) and the same message building
-(project1.ros1.odometry_messages) as fw_omnidirectional_robot_node, driven by the bag instead of
-subscribers. The wheel messages are taken in bag-time order (the order rosbag play
-publishes them in); each output is what the node publishes for it: /odom, /tf when the
-pipeline says it is due, /cmd_vel, and /wheels_rpm of that cmd_vel. Header seq numbers
-count from 1 per topic, as a rospy publisher numbers them. Each output is recorded at its stamp (bag time =
-header stamp); the input messages are copied unchanged (bytes, bag times, connection
-headers), except those the new outputs replace: every input message on /odom, /cmd_vel and
-/wheels_rpm, and the /tf messages of an odometry node (caller id
-.../fw_omnidirectional_robot_node, e.g. a previous output); other /tf publishers'
+The same pipeline (project1.core.pipeline) as fw_omnidirectional_robot_node, and the bytes
+of its messages (project1.ros1.odometry_messages), packed by project1.bags.wire without ROS,
+driven by the bag instead of subscribers. The wheel messages are taken in bag-time order
+(the order rosbag play publishes them in); each output is what the node publishes for it:
+/odom, /tf when the pipeline says it is due, /cmd_vel, and /wheels_rpm of that cmd_vel.
+Header seq numbers count from 1 per topic, as a rospy publisher numbers them. Each output is
+recorded at its stamp (bag time = header stamp); the input messages are copied unchanged
+(bytes, bag times, connection headers), except those the new outputs replace: every input
+message on /odom, /cmd_vel and /wheels_rpm, and the /tf messages of an odometry node (caller
+id .../fw_omnidirectional_robot_node, e.g. a previous output); other /tf publishers'
 transforms stay. The output bag is written sorted by bag time, like a recording.
 
 A ROS 2 input (rosbag2, project1.bags.ros2_bag) gives a rosbag2 output, the same messages in CDR
@@ -27,22 +27,34 @@ import bisect
 import os
 from dataclasses import dataclass, field
 
+from project1.bags.access import bag_writer_for, open_raw_bag
 from project1.bags.course import WHEEL_TYPE, check_definition, check_topic, no_usable_messages
-from project1.bags.records import CourseBagError
+from project1.bags.message_types import (
+    JOINT_STATE,
+    ODOMETRY,
+    TF_MESSAGE,
+    TWIST_STAMPED,
+    WHEEL_SPEED,
+)
+from project1.bags.records import Connection, CourseBagError, RawMessage
+from project1.bags.ros2_bag import Rosbag2Connection
+from project1.bags.wire import JointStateReader, OutputWriter, WireError, transform_frames
 from project1.core.config import OdometryNodeConfig
 from project1.core.frames import GroundTruthExtrinsics
 from project1.core.integration import IntegrationMethod
-from project1.core.interface import CMD_VEL_TOPIC, NODE_NAME, ODOM_TOPIC, TF_TOPIC, WHEEL_TOPIC, WHEELS_RPM_TOPIC
+from project1.core.interface import (
+    CMD_VEL_TOPIC,
+    NODE_NAME,
+    ODOM_TOPIC,
+    TF_TOPIC,
+    WHEEL_TOPIC,
+    WHEELS_RPM_TOPIC,
+)
 from project1.core.kinematics import RobotGeometry
-from project1.bags.message_types import JOINT_STATE, ODOMETRY, TF_MESSAGE, TWIST_STAMPED, WHEEL_SPEED
 from project1.core.odometry import Event, Pose2D, VelocitySource
+from project1.core.params_file import load_noise_model, load_params_file
 from project1.core.pipeline import OdometryPipeline
 from project1.core.stamps import NANOSECONDS
-from project1.core.params_file import load_noise_model, load_params_file
-from project1.bags.access import bag_writer_for, open_raw_bag
-from project1.bags.records import Connection, RawMessage
-from project1.bags.ros2_bag import Rosbag2Connection
-from project1.bags.wire import JointStateReader, OutputWriter, WireError
 
 OUTPUT_TYPES = {ODOM_TOPIC: ODOMETRY, TF_TOPIC: TF_MESSAGE, CMD_VEL_TOPIC: TWIST_STAMPED,
                 WHEELS_RPM_TOPIC: WHEEL_SPEED}
@@ -233,14 +245,11 @@ def _odometry_transform(config):
     frames = (config.odom_frame, config.base_frame)
 
     def replaced(message):
-        from tf2_msgs.msg import TFMessage  # only for a ROS 2 input's /tf
-        msg = TFMessage()
         try:
-            msg.deserialize(bytes(message.data))
-        except Exception:  # CourseBagError (CDR), genpy's struct.error, DeserializationError
+            transforms = transform_frames(message.data)
+        except (CourseBagError, WireError):  # its CDR, or its ROS 1 bytes, do not decode
             return False  # not an odometry's transform: copied unchanged, like other inputs
-        return bool(msg.transforms) and all(
-            (t.header.frame_id, t.child_frame_id) == frames for t in msg.transforms)
+        return bool(transforms) and all(pair == frames for pair in transforms)
     return replaced
 
 

@@ -44,10 +44,20 @@ from project1.core.interface import ODOM_TOPIC, POSE_TOPIC, WHEEL_TOPIC
 from project1.core.kinematics import RobotGeometry
 from project1.core.odometry import VelocitySource
 from project1.core.params_file import ParamsFileError, load_params_file
-from project1.evaluation.bag_evaluation import (NOMINAL, ODOM_TYPE, Subject, evaluate_subjects,
-                                                odometry_label, output_paths, report_lines,
-                                                write_plots, write_tum_outputs)
+from project1.evaluation.bag_evaluation import (
+    NOMINAL,
+    ODOM_TYPE,
+    Subject,
+    evaluate_subjects,
+    odometry_label,
+    output_paths,
+    report_lines,
+    write_plots,
+    write_tum_outputs,
+)
 from project1.tools.progress import ProgressLine
+
+
 class _Refused(Exception):
     """An option this evaluation cannot honour; the message says why and what to do."""
 

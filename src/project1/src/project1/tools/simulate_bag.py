@@ -9,8 +9,13 @@ from project1.core.frames import GroundTruthExtrinsics
 from project1.core.kinematics import RobotGeometry
 from project1.core.odometry_noise import OdometryNoise
 from project1.core.params_file import load_params_file
-from project1.sim.simulator import (TRAJECTORIES, SimulationConfig, simulate, true_params_path,
-                                    write_true_params)
+from project1.sim.simulator import (
+    TRAJECTORIES,
+    SimulationConfig,
+    simulate,
+    true_params_path,
+    write_true_params,
+)
 from project1.tools.progress import ProgressLine
 
 

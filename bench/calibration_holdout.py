@@ -14,14 +14,15 @@ import argparse
 import math
 import pathlib
 import sys
+
 import numpy as np
 
-from project1.core.interface import POSE_TOPIC, WHEEL_TOPIC
 from project1.core.integration import IntegrationMethod
+from project1.core.interface import POSE_TOPIC, WHEEL_TOPIC
 from project1.tools.progress import ProgressLine
 from project1_calibration.fit import course_evaluations
-from project1_calibration.tools.calibrate import read_bags
 from project1_calibration.holdout import recording_spread
+from project1_calibration.tools.calibrate import read_bags
 
 REPO_ROOT = pathlib.Path(__file__).resolve().parent.parent
 DEFAULT_BAGS = [REPO_ROOT.parent / 'shared' / 'bags' / name for name in ('bag1.bag', 'bag2.bag')]

@@ -41,7 +41,8 @@ def headline_lines(document):
         ('calibration, error on held-out data',
          'mean ATE %.3f m over the halves of bag1 and bag2, %.3f m over their thirds, each '
          'part calibrated on all the rest' % (_held_out(holdout, 4), _held_out(holdout, 6)),
-         '[calibration](docs/calibration.md), [benchmarks](docs/benchmarks.md#calibration-held-out)'),
+         '[calibration](docs/calibration.md), '
+         '[benchmarks](docs/benchmarks.md#calibration-held-out)'),
         ('node CPU per wheel message, 20x',
          '%s us (the original C++ node: 291-308 us, measured the same way)' % node_20x,
          '[benchmarks](docs/benchmarks.md#live-throughput), '

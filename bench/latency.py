@@ -28,8 +28,7 @@ import numpy as np
 import rosbag
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from ros_processes import (  # noqa: E402
-    BenchError, Processes, start_master, start_odometry_node, wait_for)
+from ros_processes import BenchError, Processes, start_master, start_odometry_node, wait_for  # noqa: E402
 
 REPO_ROOT = pathlib.Path(__file__).resolve().parent.parent
 DEFAULT_BAG = REPO_ROOT.parent / 'shared' / 'bags' / 'bag2.bag'

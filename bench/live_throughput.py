@@ -33,13 +33,20 @@ import xmlrpc.client
 
 import genpy
 import rosbag
+from ros_processes import (
+    NODE,
+    BenchError,
+    Processes,
+    start_master,
+    start_odometry_node,
+    subscribers,
+    wait_for,
+)
 
 from project1.core.interface import POSE_TOPIC, WHEEL_TOPIC
 from project1.core.odometry import WheelReader
 from project1.offline.bag_odometry import odometry_for, odometry_from_bag
 from project1.tools.progress import ProgressLine
-from ros_processes import NODE, BenchError, Processes, start_master, start_odometry_node, \
-    subscribers, wait_for
 
 REPO_ROOT = pathlib.Path(__file__).resolve().parent.parent
 DEFAULT_BAGS = [REPO_ROOT.parent / 'shared' / 'bags' / name for name in ('bag1.bag', 'bag2.bag')]

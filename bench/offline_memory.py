@@ -18,9 +18,9 @@ import subprocess
 import sys
 import time
 
-from project1.bags.ros1_bag import BagWriter
 from project1.bags.access import open_raw_bag
 from project1.bags.records import RawMessage
+from project1.bags.ros1_bag import BagWriter
 
 REPO_ROOT = pathlib.Path(__file__).resolve().parent.parent
 DEFAULT_BAGS = [REPO_ROOT.parent / 'shared' / 'bags' / name for name in ('bag1.bag', 'bag2.bag')]

@@ -22,11 +22,11 @@ import time
 import rosbag
 from sensor_msgs.msg import JointState
 
-from project1.core.interface import WHEEL_TOPIC
-from project1.offline.bag_odometry import odometry_for, odometry_from_bag
-from project1.core.pipeline import OdometryPipeline
-from project1.bags.ros1_bag import write_bag
 from project1.bags.access import read_bag
+from project1.bags.ros1_bag import write_bag
+from project1.core.interface import WHEEL_TOPIC
+from project1.core.pipeline import OdometryPipeline
+from project1.offline.bag_odometry import odometry_for, odometry_from_bag
 
 REPO_ROOT = pathlib.Path(__file__).resolve().parent.parent
 DEFAULT_BAGS = [REPO_ROOT.parent / 'shared' / 'bags' / name for name in ('bag1.bag', 'bag2.bag')]
@@ -171,8 +171,9 @@ def report_lines(figures):
         % (together['wheel_messages'] / together['core'],
            together['duration'] / together['core']),
         '  rosbag\'s Python API instead of project1.bags.ros1_bag: reading %.3f s, writing %.3f s '
-        '(project1.bags.ros1_bag: %.3f s, %.3f s)' % (together['rosbag_read'], together['rosbag_write'],
-                                      together['read'], together['write']),
+        '(project1.bags.ros1_bag: %.3f s, %.3f s)' % (
+            together['rosbag_read'], together['rosbag_write'], together['read'],
+            together['write']),
         '  (best of %d runs each)' % figures['repeats'],
     ]
     return lines

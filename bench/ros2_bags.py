@@ -5,8 +5,8 @@ rosbags' own rosbag1 reader against project1.bags.ros1_bag on the ROS 1 files.
 
 - read_course_bag of bag1 + bag2 (what calibrate reads), each form in a fresh interpreter,
   so that importing rosbags and building the type stores are counted;
-- all the messages of bag1 + bag2 as raw bytes (no decoding): project1.bags.ros1_bag, rosbags.rosbag1,
-  rosbag's Python API; in one process, best of --repeats;
+- all the messages of bag1 + bag2 as raw bytes (no decoding): project1.bags.ros1_bag,
+  rosbags.rosbag1, rosbag's Python API; in one process, best of --repeats;
 - odometry_from_bag over bag2, ROS 1 in and out against MCAP in and out.
 
     scripts/with_ros.sh /usr/bin/python3 bench/ros2_bags.py [--bags B1 B2] [--repeats 3]
@@ -63,8 +63,9 @@ def read_course_seconds(paths, repeats):
 
 def raw_reading(bags, repeats):
     """{reader: best seconds} of every message of ``bags`` as raw bytes."""
-    from project1.bags import ros1_bag
     from rosbags.rosbag1 import Reader
+
+    from project1.bags import ros1_bag
 
     def rawbag_read():
         for bag in bags:
@@ -94,8 +95,8 @@ def raw_reading(bags, repeats):
 
 
 def odometry_seconds(source, work_dir, repeats, name):
-    from project1.offline import bag_odometry
     from project1.core.config import OdometryNodeConfig
+    from project1.offline import bag_odometry
     out = os.path.join(work_dir, name)
 
     def run():

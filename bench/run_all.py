@@ -35,9 +35,9 @@ import headline  # noqa: E402
 import latency  # noqa: E402
 import offline_memory  # noqa: E402
 import offline_throughput  # noqa: E402
+import results_doc  # noqa: E402
 import ros2_bags  # noqa: E402
 import stalled_subscriber_cost  # noqa: E402
-import results_doc  # noqa: E402
 
 REPO_ROOT = pathlib.Path(__file__).resolve().parent.parent
 LIVE_RATES = (20.0, 50.0, 100.0, 200.0, 400.0)
@@ -165,8 +165,8 @@ def main(argv=None):
         stream.write(document)
     print('\nwrote %s' % args.output)
     readme = REPO_ROOT / 'README.md'
-    text = results_doc.replace_block(readme.read_text(), 'headline', headline.headline_lines(document))
-    readme.write_text(text)
+    readme.write_text(results_doc.replace_block(readme.read_text(), 'headline',
+                                                headline.headline_lines(document)))
     print('wrote %s (its headline table)' % readme)
 
 

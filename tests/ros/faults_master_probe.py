@@ -20,8 +20,8 @@ import rospy  # noqa: E402
 from nav_msgs.msg import Odometry  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 
-from testsupport.ros_harness import Inbox, wait_until  # noqa: E402
 from testsupport.reference_equations import WHEEL_JOINTS  # noqa: E402
+from testsupport.ros_harness import Inbox, wait_until  # noqa: E402
 
 
 def main():

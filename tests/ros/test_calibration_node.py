@@ -24,8 +24,12 @@ from std_srvs.srv import Trigger  # noqa: E402
 from project1.core.kinematics import WHEELS, RobotGeometry  # noqa: E402
 from project1.core.params_file import load_params_file  # noqa: E402
 from project1.sim.simulator import SimulationConfig, simulate  # noqa: E402
-from testsupport.ros_harness import TIMEOUT, LaunchingTestCase, Roslaunch, \
-    wait_until  # noqa: E402
+from testsupport.ros_harness import (
+    TIMEOUT,
+    LaunchingTestCase,
+    Roslaunch,
+    wait_until,  # noqa: E402
+)
 
 TRUE = RobotGeometry(wheel_radius=0.0674, wheel_position_x=0.195, wheel_position_y=0.165,
                      encoder_cpr=37.5)

@@ -26,8 +26,12 @@ from nav_msgs.msg import Odometry  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 
 from testsupport import reference_equations as equations  # noqa: E402
-from testsupport.ros_harness import Inbox, course_bag_or_skip, wait_until, \
-    yaw_of  # noqa: E402
+from testsupport.ros_harness import (
+    Inbox,
+    course_bag_or_skip,
+    wait_until,
+    yaw_of,  # noqa: E402
+)
 
 TOLERANCE = 1e-9
 BURST = 250  # messages published before waiting for the nodes to catch up

@@ -33,10 +33,26 @@ from geometry_msgs.msg import TwistStamped  # noqa: E402
 from rosgraph_msgs.msg import Log  # noqa: E402
 
 from testsupport import reference_equations as equations  # noqa: E402
-from testsupport.fault_case import CMD_VEL_REJECTED, GAP, LENGTH_MISMATCH, MISSING_WHEEL, \
-    NO_POSITION, NON_FINITE, OLD_STAMP, REPEATED_STAMP, SET_POSE_REFUSED, \
-    START_POSE, TIME_JUMP_RESET, WHEEL_SPEED_LIMIT, ZERO_STAMP, FaultCase, finite, \
-    joint_state, pose_of, twist_of  # noqa: E402
+from testsupport.fault_case import (
+    CMD_VEL_REJECTED,
+    GAP,
+    LENGTH_MISMATCH,
+    MISSING_WHEEL,
+    NO_POSITION,
+    NON_FINITE,
+    OLD_STAMP,
+    REPEATED_STAMP,
+    SET_POSE_REFUSED,
+    START_POSE,
+    TIME_JUMP_RESET,
+    WHEEL_SPEED_LIMIT,
+    ZERO_STAMP,
+    FaultCase,
+    finite,
+    joint_state,  # noqa: E402
+    pose_of,
+    twist_of,
+)
 from testsupport.odometry_case import SET_POSE_TEXT, TOLERANCE  # noqa: E402
 from testsupport.ros_harness import NODE, TIMEOUT, wait_until  # noqa: E402
 

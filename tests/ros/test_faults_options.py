@@ -22,8 +22,17 @@ import rospy  # noqa: E402
 import rostest  # noqa: E402
 
 from testsupport import reference_equations as equations  # noqa: E402
-from testsupport.fault_case import GAP, NO_VELOCITY, NON_FINITE, START_POSE, TIME_JUMP, \
-    WHEEL_SPEED_LIMIT, FaultCase, joint_state, pose_of  # noqa: E402
+from testsupport.fault_case import (
+    GAP,
+    NO_VELOCITY,
+    NON_FINITE,
+    START_POSE,
+    TIME_JUMP,
+    WHEEL_SPEED_LIMIT,  # noqa: E402
+    FaultCase,
+    joint_state,
+    pose_of,
+)
 
 
 class FaultLimitsTest(FaultCase):

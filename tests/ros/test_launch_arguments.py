@@ -19,8 +19,13 @@ from nav_msgs.msg import Odometry  # noqa: E402
 
 from testsupport import reference_equations as equations  # noqa: E402
 from testsupport.odometry_case import NODE_NAME, OdometryNodeCase  # noqa: E402
-from testsupport.ros_harness import Inbox, LaunchingTestCase, Roslaunch, WheelFeeder, \
-    yaw_of  # noqa: E402
+from testsupport.ros_harness import (
+    Inbox,
+    LaunchingTestCase,
+    Roslaunch,
+    WheelFeeder,
+    yaw_of,  # noqa: E402
+)
 
 CALIBRATED = equations.Robot(r=0.0712, l=0.214, w=0.158, N=38.4, T=4.5)
 INITIAL_POSE = (1.5, -0.75, 2.5)

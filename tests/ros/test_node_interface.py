@@ -23,10 +23,23 @@ from geometry_msgs.msg import TwistStamped  # noqa: E402
 from tf2_msgs.msg import TFMessage  # noqa: E402
 
 from testsupport import reference_equations as equations  # noqa: E402
-from testsupport.odometry_case import SET_POSE_TEXT, TOLERANCE, OdometryNodeCase, \
-    angle_difference, consistent_tick_deltas  # noqa: E402
-from testsupport.ros_harness import NODE, TIMEOUT, Inbox, WheelFeeder, \
-    publisher_has_subscriber, transforms_stamp, wait_until, yaw_of  # noqa: E402
+from testsupport.odometry_case import (
+    SET_POSE_TEXT,
+    TOLERANCE,
+    OdometryNodeCase,
+    angle_difference,  # noqa: E402
+    consistent_tick_deltas,
+)
+from testsupport.ros_harness import (
+    NODE,
+    TIMEOUT,
+    Inbox,
+    WheelFeeder,
+    publisher_has_subscriber,  # noqa: E402
+    transforms_stamp,
+    wait_until,
+    yaw_of,
+)
 
 
 class NodeInterfaceTest(OdometryNodeCase):

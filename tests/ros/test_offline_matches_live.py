@@ -27,8 +27,11 @@ from sensor_msgs.msg import JointState  # noqa: E402
 
 from project1.core.integration import IntegrationMethod  # noqa: E402
 from project1.offline.bag_odometry import odometry_for, odometry_from_bag  # noqa: E402
-from testsupport.ros_harness import Inbox, course_bag_or_skip, \
-    wait_until  # noqa: E402
+from testsupport.ros_harness import (
+    Inbox,
+    course_bag_or_skip,
+    wait_until,  # noqa: E402
+)
 
 BURST = 250  # wheel messages published before waiting for the node to catch up
 NODE = 'fw_omnidirectional_robot_node'

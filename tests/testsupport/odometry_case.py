@@ -20,8 +20,7 @@ from project1.msg import WheelSpeed
 from project1.srv import SetPose
 
 from . import reference_equations as equations
-from .ros_harness import TIMEOUT, Inbox, WheelFeeder, \
-    wait_until, yaw_of
+from .ros_harness import TIMEOUT, Inbox, WheelFeeder, wait_until, yaw_of
 
 TOLERANCE = 1e-9
 SET_POSE_TEXT = 'a new pose has been set'

@@ -17,7 +17,7 @@ EULER, RK, EXACT = 0, 1, 2
 @dataclass(frozen=True)
 class Robot:
     r: float = 0.07    # wheel radius, m
-    l: float = 0.200   # half wheel base along x, m
+    l: float = 0.200   # half wheel base along x, m  # noqa: E741 (the course's name)
     w: float = 0.169   # half track along y, m
     N: float = 42.0    # encoder counts per motor revolution
     T: float = 5.0     # gear ratio motor : wheel

@@ -13,8 +13,15 @@ from project1.bags.course import CourseData, PoseSeries, WheelSeries
 from project1.core.frames import GroundTruthExtrinsics
 from project1.core.kinematics import RobotGeometry
 from project1.sim.simulator import SimulationConfig, simulate
-from project1_calibration.fit import (CALIBRATED, NOMINAL, CalibrationError, calibrate,
-                                        comparison, estimate_encoder_cpr, prepare_course)
+from project1_calibration.fit import (
+    CALIBRATED,
+    NOMINAL,
+    CalibrationError,
+    calibrate,
+    comparison,
+    estimate_encoder_cpr,
+    prepare_course,
+)
 
 TRUE_GEOMETRY = RobotGeometry(wheel_radius=0.0674, wheel_position_x=0.195,
                               wheel_position_y=0.165, encoder_cpr=37.5)

@@ -9,9 +9,10 @@ import numpy as np
 import pytest
 import rosbag
 import yaml
-
 from conftest import course_bag, run_main, split_progress
-from project1.tools import evaluate
+from test_calibration_batch import TRUE_EXTRINSICS, TRUE_GEOMETRY
+from test_evaluate_cli import table
+
 from project1.bags.course import read_course_bag, write_course_bag
 from project1.core.frames import GroundTruthExtrinsics
 from project1.core.integration import IntegrationMethod
@@ -19,14 +20,12 @@ from project1.core.kinematics import RobotGeometry
 from project1.core.odometry_noise import OdometryNoise
 from project1.core.params_file import load_params_file
 from project1.sim.simulator import SimulationConfig, simulate
+from project1.tools import evaluate
 from project1_calibration import report
-from project1_calibration.fit import CALIBRATED, NOMINAL, calibrate, comparison, \
-    prepare_course
+from project1_calibration.fit import CALIBRATED, NOMINAL, calibrate, comparison, prepare_course
 from project1_calibration.holdout import RecordingSpread
 from project1_calibration.noise import calibration_noise
 from project1_calibration.tools.calibrate import calibrate_main
-from test_calibration_batch import TRUE_EXTRINSICS, TRUE_GEOMETRY
-from test_evaluate_cli import table
 
 
 def run(main, argv, capsys):

@@ -7,8 +7,9 @@ import re
 
 import numpy as np
 import pytest
-
 from conftest import run_main, split_progress
+from test_calibration_batch import TRUE_EXTRINSICS, TRUE_GEOMETRY
+
 from project1.bags.course import read_course_bag, write_course_bag
 from project1.core.params_file import load_params_file
 from project1.sim import simulator
@@ -17,8 +18,6 @@ from project1_calibration.fit import calibrate, course_piece, prepare_course
 from project1_calibration.holdout import CutError, course_parts, recording_spread, rest_cuts
 from project1_calibration.noise import CheckError, ellipse_consistency, estimate_noise
 from project1_calibration.tools.calibrate import calibrate_main
-
-from test_calibration_batch import TRUE_EXTRINSICS, TRUE_GEOMETRY
 
 SEEDS = (1, 2, 3)
 DURATIONS = (12.0, 24.0)

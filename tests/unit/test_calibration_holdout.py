@@ -4,12 +4,11 @@ moves from one recording to another, where the fit's own 1-sigma does not."""
 from dataclasses import replace
 
 import pytest
+from test_calibration_batch import TRUE_EXTRINSICS, TRUE_GEOMETRY, course_data
 
 from project1.sim.simulator import SimulationConfig, simulate
 from project1_calibration.fit import calibrate, prepare_course
 from project1_calibration.holdout import course_parts, recording_spread
-
-from test_calibration_batch import TRUE_EXTRINSICS, TRUE_GEOMETRY, course_data
 
 
 def recording(geometry, seed):

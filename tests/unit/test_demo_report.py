@@ -3,14 +3,12 @@ ground truth says so instead of giving other figures without a word."""
 
 import pytest
 
-from project1.tools import demo_report
-
-from project1.offline import bag_odometry
-
 from project1.bags import access, ros1_bag
 from project1.bags.course import write_course_bag
 from project1.core.config import OdometryNodeConfig
+from project1.offline import bag_odometry
 from project1.sim.simulator import SimulationConfig, simulate
+from project1.tools import demo_report
 
 
 @pytest.fixture(scope='module')

@@ -3,10 +3,17 @@
 import math
 
 import pytest
-from hypothesis import given, strategies as st
+from hypothesis import given
+from hypothesis import strategies as st
 
-from project1.core.integration import (STEPS, IntegrationMethod, euler_step, exact_step,
-                                  runge_kutta_step, wrap_angle)
+from project1.core.integration import (
+    STEPS,
+    IntegrationMethod,
+    euler_step,
+    exact_step,
+    runge_kutta_step,
+    wrap_angle,
+)
 
 START = (0.3, -0.2, 0.7)
 DURATION = 2.0

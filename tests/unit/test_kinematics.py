@@ -5,7 +5,8 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, strategies as st
+from hypothesis import given
+from hypothesis import strategies as st
 
 from project1.core.kinematics import WHEELS, MecanumKinematics, RobotGeometry
 

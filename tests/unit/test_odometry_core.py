@@ -6,8 +6,15 @@ import pytest
 
 from project1.core.integration import IntegrationMethod, euler_step, runge_kutta_step
 from project1.core.kinematics import WHEELS, MecanumKinematics, RobotGeometry
-from project1.core.odometry import (Event, OdometryUpdate, Pose2D, Skip, VelocitySource,
-                               WheelOdometry, WheelReader)
+from project1.core.odometry import (
+    Event,
+    OdometryUpdate,
+    Pose2D,
+    Skip,
+    VelocitySource,
+    WheelOdometry,
+    WheelReader,
+)
 
 T0 = 1649348542.0
 # Stamps are float seconds: at 1.6e9 s their resolution is 2.4e-7 s, so dt is computed from

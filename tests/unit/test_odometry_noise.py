@@ -8,21 +8,34 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from test_calibration_batch import course_data
 
 from project1.core.config import ConfigError, OdometryNodeConfig
 from project1.core.frames import GroundTruthExtrinsics
 from project1.core.kinematics import WHEELS, RobotGeometry
-from project1.core.odometry_noise import AMCL_UPDATE_MIN_A, AMCL_UPDATE_MIN_D, OdometryNoise, \
-    PoseCovariance, amcl_update_sigmas
-from project1.core.params_file import ParamsFileError, load_noise_model, load_params_file, \
-    write_params_file
+from project1.core.odometry_noise import (
+    AMCL_UPDATE_MIN_A,
+    AMCL_UPDATE_MIN_D,
+    OdometryNoise,
+    PoseCovariance,
+    amcl_update_sigmas,
+)
+from project1.core.params_file import (
+    ParamsFileError,
+    load_noise_model,
+    load_params_file,
+    write_params_file,
+)
 from project1.sim.simulator import SimulationConfig, simulate
 from project1_calibration.fit import prepare_course
 from project1_calibration.holdout import jackknife_sigma
-from project1_calibration.noise import AmclUpdates, amcl_updates, endpoint_yaw_variance, \
-    fit_noise, DEFAULT_NOISE
-
-from test_calibration_batch import course_data
+from project1_calibration.noise import (
+    DEFAULT_NOISE,
+    AmclUpdates,
+    amcl_updates,
+    endpoint_yaw_variance,
+    fit_noise,
+)
 
 SLIP = OdometryNoise(along_variance_per_metre=4e-4, across_variance_per_metre=2e-4,
                      heading_variance_per_metre=1e-3, heading_variance_per_radian=8e-4,
@@ -144,9 +157,9 @@ def test_without_a_noise_model_the_outputs_carry_no_covariance():
 
 
 def test_offline_bytes_equal_the_nodes_messages_with_a_noise_model():
-    from project1.ros1.odometry_messages import OdometryMessages
-    from project1.core.pipeline import OdometryPipeline
     from project1.bags.wire import OutputWriter
+    from project1.core.pipeline import OdometryPipeline
+    from project1.ros1.odometry_messages import OdometryMessages
     config = OdometryNodeConfig(noise=SLIP)
     wire = OutputWriter('odom', 'base_link', config.pose_covariance_diagonal,
                         config.twist_covariance_diagonal)

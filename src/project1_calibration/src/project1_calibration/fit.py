@@ -31,10 +31,17 @@ from scipy.optimize import least_squares
 from project1.core.frames import GroundTruthExtrinsics
 from project1.core.integration import IntegrationMethod
 from project1.core.kinematics import SECONDS_PER_MINUTE, TWO_PI, RobotGeometry
-from project1.evaluation.metrics import (EvaluationError, GroundTruthMatch, WheelSteps,
-                                         coarse_samples, evaluate, ground_truth_samples,
-                                         increasing_stamps, odometry_trajectory,
-                                         travelled_distance)
+from project1.evaluation.metrics import (
+    EvaluationError,
+    GroundTruthMatch,
+    WheelSteps,
+    coarse_samples,
+    evaluate,
+    ground_truth_samples,
+    increasing_stamps,
+    odometry_trajectory,
+    travelled_distance,
+)
 
 CPR_WINDOW = 1.0          # s per tick/rpm window
 CPR_MIN_RPM = 100.0       # rad/min: slower windows say little about N

@@ -20,11 +20,15 @@ from scipy.optimize import nnls
 
 from project1.core.config import DEFAULT_POSE_COVARIANCE
 from project1.core.integration import IntegrationMethod, wrap_angle
-from project1.core.odometry_noise import (AMCL_DEFAULT_ALPHAS, AMCL_UPDATE_MIN_A,
-                                          AMCL_UPDATE_MIN_D, OdometryNoise, PoseCovariance,
-                                          amcl_update_sigmas)
+from project1.core.odometry_noise import (
+    AMCL_DEFAULT_ALPHAS,
+    AMCL_UPDATE_MIN_A,
+    AMCL_UPDATE_MIN_D,
+    OdometryNoise,
+    PoseCovariance,
+    amcl_update_sigmas,
+)
 from project1.evaluation.metrics import EvaluationError, evaluate, odometry_trajectory
-
 from project1_calibration.holdout import CutError, course_parts
 
 METHOD = IntegrationMethod.RK

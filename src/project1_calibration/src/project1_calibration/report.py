@@ -20,10 +20,14 @@ from project1.core.integration import IntegrationMethod
 from project1.evaluation import bag_evaluation
 from project1.evaluation.bag_evaluation import METHOD_NAMES, odometry_label
 from project1.evaluation.metrics import evaluate, odometry_trajectory
-
 from project1_calibration.fit import CALIBRATED, NOMINAL, REPORT_METHODS, parameter_value
-from project1_calibration.noise import (DEFAULT_NOISE, METHOD, amcl_updates,
-                                        ellipse_consistency, model_sigmas)
+from project1_calibration.noise import (
+    DEFAULT_NOISE,
+    METHOD,
+    amcl_updates,
+    ellipse_consistency,
+    model_sigmas,
+)
 
 # What users read for the fit's internal name of l + w (l and w are split by the nominal
 # ratio): the --hold choice, and in the reports and the params file's header.

@@ -27,8 +27,13 @@ from dataclasses import dataclass
 
 from project1.core.frames import GroundTruthExtrinsics
 from project1.core.integration import wrap_angle
-from project1.core.kinematics import SECONDS_PER_MINUTE, TWO_PI, WHEELS, MecanumKinematics, \
-    RobotGeometry
+from project1.core.kinematics import (
+    SECONDS_PER_MINUTE,
+    TWO_PI,
+    WHEELS,
+    MecanumKinematics,
+    RobotGeometry,
+)
 from project1.core.odometry import Skip, WheelReader
 
 MIN_STEPS = 20  # informative steps before an estimate is given

@@ -15,7 +15,6 @@ from dataclasses import dataclass
 from project1.core.integration import STEPS, IntegrationMethod
 from project1.core.kinematics import WHEELS, MecanumKinematics
 
-
 # Defaults of the limits below which a step is integrated (the node's ~max_dt,
 # ~max_wheel_speed, ~time_jump_threshold; the evaluation's vectorised odometry uses them too).
 DEFAULT_MAX_DT = 1.0                # s
@@ -56,7 +55,8 @@ class Event(enum.Enum):
     TIME_JUMP = 'time jumped backwards: tick baseline re-anchored'
     TIME_JUMP_RESET = 'time jumped backwards: tick baseline re-anchored and pose reset'
     GAP = 'gap between messages over max_dt: not integrated, re-anchored'
-    WHEEL_SPEED_LIMIT = 'wheel speed over max_wheel_speed (encoder jump?): not integrated, re-anchored'
+    WHEEL_SPEED_LIMIT = ('wheel speed over max_wheel_speed (encoder jump?): not integrated, '
+                         're-anchored')
 
 
 @dataclass

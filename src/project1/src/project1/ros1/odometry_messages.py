@@ -1,22 +1,20 @@
-"""The pipeline's output records as ROS messages, built the same way live and offline
+"""The pipeline's output records as the rospy node's ROS messages
 (message types only, no rospy).
 
 ``OdometryMessages`` holds one odom, cmd_vel and /tf message, prepared once, and refills them
 from each ``pipeline.OdometryOutput``; ``WheelSpeedMessage`` does the same for wheels_rpm.
-The live node publishes them (rospy serialises on publish) and ``project1.offline.bag_odometry`` writes
-them to a bag (serialised at once), so refilling is safe in both.
+The live node publishes them (rospy serialises on publish), so refilling them is safe.
 """
 
 from geometry_msgs.msg import TransformStamped, TwistStamped
 from nav_msgs.msg import Odometry
 from tf2_msgs.msg import TFMessage
 
-from project1.msg import WheelSpeed
-
 from project1.core.config import DEFAULT_POSE_COVARIANCE, DEFAULT_TWIST_COVARIANCE
 from project1.core.frames import quaternion_from_yaw
 from project1.core.odometry_noise import covariance_template, fill_covariances
 from project1.core.stamps import NANOSECONDS
+from project1.msg import WheelSpeed
 
 ODOM_FRAME = 'odom'
 BASE_FRAME = 'base_link'

@@ -1,4 +1,5 @@
-"""ROS node ``fw_omnidirectional_robot_node``: wheel_states -> odom, cmd_vel, TF; cmd_vel -> wheels_rpm.
+"""The rospy node ``fw_omnidirectional_robot_node``: wheel_states -> odom, cmd_vel, TF;
+cmd_vel -> wheels_rpm.
 
 The wiring of rospy to project1.core.pipeline, which holds every rule: this module reads the
 configuration (project1.core.config), translates messages to and from the pipeline's records
@@ -20,19 +21,22 @@ from sensor_msgs.msg import JointState
 from tf2_msgs.msg import TFMessage
 
 from project1.cfg import dynamic_recConfig
-from project1.msg import WheelSpeed
-from project1.srv import SetPose, SetPoseResponse
-
-from project1.ros1 import rospy_internals
 from project1.core.backlog import PacedBacklog
 from project1.core.config import ConfigError, OdometryNodeConfig
 from project1.core.frames import yaw_from_quaternion
-from project1.ros1.master_watch import MasterWatch, wait_for_master
-from project1.ros1.odometry_messages import OdometryMessages, WheelSpeedMessage, stamp_ns, world_transform
 from project1.core.interface import NODE_NAME
 from project1.core.pipeline import OdometryPipeline
+from project1.msg import WheelSpeed
+from project1.ros1 import rospy_internals
+from project1.ros1.master_watch import MasterWatch, wait_for_master
+from project1.ros1.odometry_messages import (
+    OdometryMessages,
+    WheelSpeedMessage,
+    stamp_ns,
+    world_transform,
+)
 from project1.ros1.ros_params import construct_node
-
+from project1.srv import SetPose, SetPoseResponse
 
 SET_POSE_RESPONSE = 'a new pose has been set'
 # Messages per subscriber connection: a bag played at 200x makes a backlog of thousands,

@@ -13,12 +13,18 @@ import os
 
 from nav_msgs.msg import Odometry
 
-from project1.core.interface import CMD_VEL_TOPIC, ODOM_TOPIC, POSE_TOPIC, TF_TOPIC, WHEELS_RPM_TOPIC, WHEEL_TOPIC
-from project1.evaluation.bag_evaluation import evaluate_bag, output_paths, report_lines, write_plots
-from project1.core.frames import GroundTruthExtrinsics, yaw_from_quaternion
-
-from project1.core.params_file import load_params_file
 from project1.bags.access import open_raw_bag
+from project1.core.frames import GroundTruthExtrinsics, yaw_from_quaternion
+from project1.core.interface import (
+    CMD_VEL_TOPIC,
+    ODOM_TOPIC,
+    POSE_TOPIC,
+    TF_TOPIC,
+    WHEEL_TOPIC,
+    WHEELS_RPM_TOPIC,
+)
+from project1.core.params_file import load_params_file
+from project1.evaluation.bag_evaluation import evaluate_bag, output_paths, report_lines, write_plots
 
 OUTPUT_TOPICS = (ODOM_TOPIC, CMD_VEL_TOPIC, WHEELS_RPM_TOPIC, TF_TOPIC)
 

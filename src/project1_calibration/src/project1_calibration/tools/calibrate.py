@@ -22,10 +22,14 @@ from project1.core.interface import POSE_TOPIC, WHEEL_TOPIC
 from project1.core.kinematics import RobotGeometry
 from project1.core.params_file import ParamsFileError, load_params_file, write_params_file
 from project1.tools.progress import ProgressLine
-
 from project1_calibration import holdout, report
-from project1_calibration.fit import HOLDABLE, CalibrationError, calibrate, comparison, \
-    prepare_course
+from project1_calibration.fit import (
+    HOLDABLE,
+    CalibrationError,
+    calibrate,
+    comparison,
+    prepare_course,
+)
 from project1_calibration.holdout import SPREAD_PARTS
 from project1_calibration.noise import calibration_noise
 

@@ -36,6 +36,28 @@ ros-test: build
 noetic-check: devel/setup.bash
 	bash scripts/noetic_check.sh
 
+# The ROS-free layers as the plain package project1-core (pyproject.toml), installed in a venv
+# without any ROS package, and the unit tests there (PyPI once, for the venv).
+.PHONY: core-check
+core-check:
+	bash scripts/core_check.sh
+
+# ruff over the repository's Python (ruff.toml), from a venv of its own (PyPI once).
+.PHONY: lint
+lint:
+	bash scripts/lint.sh
+
+# Every shell block of README.md and docs/ that can run here, and every relative link.
+.PHONY: docs-check
+docs-check: devel/setup.bash
+	$(ROS) /usr/bin/python3 scripts/parameter_tables.py --check
+	/usr/bin/python3 scripts/docs_check.py
+
+# Mutation testing of the ROS-free core (mutmut; long: not part of every CI run).
+.PHONY: mutation-check
+mutation-check: devel/setup.bash
+	bash scripts/mutation_check.sh
+
 devel/setup.bash:
 	$(MAKE) build
 

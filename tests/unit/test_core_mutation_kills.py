@@ -12,11 +12,9 @@ from fractions import Fraction
 import numpy as np
 import pytest
 
-from project1.core.integration import (STEPS, IntegrationMethod, exact_step,
-                                       integrate_twists)
-from project1.core.kinematics import WHEELS, MecanumKinematics, RobotGeometry
-from project1.core.odometry import Event, Pose2D, Skip, VelocitySource, WheelOdometry, \
-    WheelReader
+from project1.core.integration import STEPS, IntegrationMethod, exact_step, integrate_twists
+from project1.core.kinematics import WHEELS, RobotGeometry
+from project1.core.odometry import Event, Pose2D, Skip, VelocitySource, WheelOdometry, WheelReader
 
 T0 = 1649348542.0
 NAMES = list(WHEELS)

@@ -36,6 +36,15 @@ ros-test: build
 noetic-check: devel/setup.bash
 	bash scripts/noetic_check.sh
 
+# ROS 2 (Jazzy, from PyPI wheels): the environment under build/ros2-env (reused when made;
+# PyPI the first time), and the ROS 2 node's tests in it, isolated (docs/ros2.md).
+.PHONY: ros2-env ros2-test
+ros2-env:
+	bash scripts/ros2_env.sh
+
+ros2-test:
+	bash scripts/ros2_test.sh
+
 # The ROS-free layers as the plain package project1-core (pyproject.toml), installed in a venv
 # without any ROS package, and the unit tests there (PyPI once, for the venv).
 .PHONY: core-check

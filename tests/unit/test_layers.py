@@ -18,7 +18,7 @@ PACKAGE_ROOTS = {
 CORE, BAGS, EVALUATION, SIM, OFFLINE = ('project1.core', 'project1.bags',
                                         'project1.evaluation', 'project1.sim',
                                         'project1.offline')
-ROS1, TOOLS = 'project1.ros1', 'project1.tools'
+ROS1, ROS2, TOOLS = 'project1.ros1', 'project1.ros2', 'project1.tools'
 CALIBRATION = 'project1_calibration'
 CALIBRATION_ROS1, CALIBRATION_TOOLS = 'project1_calibration.ros1', 'project1_calibration.tools'
 MAY_IMPORT = {
@@ -29,6 +29,7 @@ MAY_IMPORT = {
     SIM: (CORE, BAGS),
     OFFLINE: (CORE, BAGS),
     ROS1: (CORE, BAGS),
+    ROS2: (CORE, BAGS),
     TOOLS: (CORE, BAGS, EVALUATION, SIM, OFFLINE),
     CALIBRATION: (CORE, BAGS, EVALUATION, SIM),
     CALIBRATION_ROS1: (CORE, BAGS, EVALUATION, SIM, ROS1, CALIBRATION),

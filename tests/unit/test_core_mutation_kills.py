@@ -243,20 +243,7 @@ T0_NS = 1649348542 * S
 STEP_NS = 20000000
 
 
-class Clock:
-    def __init__(self):
-        self.now = 100.0
-
-    def __call__(self):
-        return self.now
-
-
-def pipeline_of(clock=None, **config):
-    from project1.core.config import OdometryNodeConfig
-    from project1.core.pipeline import OdometryPipeline
-    warnings = []
-    return OdometryPipeline(OdometryNodeConfig(**config), warn=warnings.append,
-                            clock=clock or Clock()), warnings
+from test_pipeline import Clock, pipeline_of  # noqa: E402  (the pipeline tests' own)
 
 
 def drive(pipeline, steps, start=T0_NS, ticks=(10.0, 14.0, 8.0, 12.0), first=0):
@@ -392,19 +379,7 @@ def test_warnings_are_rate_limited_to_one_per_five_seconds_by_default():
 
 # --- backlog ----------------------------------------------------------------------------
 
-class SimulatedTime:
-    """A clock that only a sleep moves."""
-
-    def __init__(self):
-        self.now = 50.0
-        self.sleeps = []
-
-    def clock(self):
-        return self.now
-
-    def sleep(self, seconds):
-        self.sleeps.append(seconds)
-        self.now += seconds
+from test_backlog import SimulatedTime  # noqa: E402  (the backlog tests' own)
 
 
 def test_the_backlogs_default_credit_and_shortest_sleep():

@@ -1,31 +1,18 @@
-"""Streaming raw reading and writing of rosbag v2.0 files: the one bag-reading path of the
-offline tools (odometry_from_bag, evaluate, calibrate).
+"""Streaming reading and writing of rosbag v2.0 files, as bytes, one chunk at a time (the
+format: http://wiki.ros.org/Bags/Format/2.0); why not rosbag's API: docs/decisions.md.
 
-rosbag's Python API costs about 9 us per message read (a seek and a header parse per
-message) and 10-20 us per message written (an index kept sorted with Python-level time
-comparisons, a header dict per record): at the course bags' sizes that alone would hold
-odometry_from_bag under 100x real time. Here the records are handled as bytes, in rosbag's
-own format (http://wiki.ros.org/Bags/Format/2.0), one chunk at a time:
+- ``RawBagReader`` reads the index at the end of the file and each chunk's record header;
+  ``messages(topics)`` reads a chunk only when its messages are due, so memory holds the
+  chunks whose time spans overlap the current message, never the file. Messages come in
+  bag-time order, as rosbag play gives them; at equal times in file order.
+- ``BagWriter`` writes messages as they come, in any time order: a chunk at the threshold,
+  with its index records sorted by time as rosbag's writer keeps them, and the connection
+  and chunk-info records at the end.
 
-- ``open_raw_bag(path)`` reads the index at the end of the file (connection and chunk-info
-  records) and each chunk's record header; ``messages(topics)`` then reads a chunk, with
-  the index records that follow it, only when its messages are due, so memory holds the
-  chunks whose time spans overlap the current message (one, in a recording), never the
-  file. Messages come in bag-time order, as rosbag play and rosbag's read_messages give
-  them; at equal times in file order. A chunk with none of the wanted connections is not
-  read at all.
-- ``BagWriter`` writes messages as they come, in any time order: a chunk is written when
-  it reaches the threshold, with its index records (each connection's entries sorted by
-  time, as rosbag's writer keeps them), and the connection and chunk-info records at the
-  end.
-
-Bags this reader does not parse itself (compressed or encrypted chunks, other versions)
-are read through rosbag's API instead, by the same interface; unreadable or unindexed
-files raise CourseBagError with rosbag's reason, in one line. rosbag is the one ROS
-package this module may use, imported only for those bags: without it (a plain Python
-install of the package, no ROS) they raise CourseBagError saying in one line that they need
-rosbag, and unreadable files give this reader's own reason. ROS 2 bags (rosbag2) are read
-and written by project1.bags.ros2_bag, by the same interfaces, with ROS 1 bytes.
+Bags this reader does not parse (compressed or encrypted chunks, other versions) are read
+through rosbag's API by the same interface (``RosbagReader``), rosbag imported only for
+them; without rosbag they raise CourseBagError saying so in one line, as any unreadable file
+does with its reason. project1.bags.access picks the reader a path needs.
 """
 
 import bisect

@@ -34,7 +34,7 @@ from testsupport.ros_harness import (
 TRUE = RobotGeometry(wheel_radius=0.0674, wheel_position_x=0.195, wheel_position_y=0.165,
                      encoder_cpr=37.5)
 SAVE = '/calibration_node/save'
-SPEEDUP = 4.0  # faster than real time (pairing goes by header stamps), slow enough for a loaded 2-core machine
+SPEEDUP = 4.0  # faster than real time (pairing goes by stamps); a loaded machine keeps up
 
 
 def wheel_message(recording, i, names=WHEELS):

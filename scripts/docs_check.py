@@ -202,7 +202,11 @@ def run_bash(script, cwd, timeout, extra_env=()):
     env = dict(os.environ, HOME=RUN['home'], PYTHONUNBUFFERED='1',
                ROS_MASTER_URI='http://localhost:%d/' % port, **dict(extra_env))
     # roscore takes its port from -p only (default 11311): a bash function gives it this one.
-    env['BASH_FUNC_roscore%%'] = '() { command roscore -p %d "$@"; }' % port
+    # Scripts the block runs inherit it: one giving its own -p keeps it, and a background
+    # roscore is exec'd so that a signal to its pid reaches roscore itself.
+    env['BASH_FUNC_roscore%%'] = (
+        '() { case " $* " in *" -p "*) ;; *) set -- -p %d "$@" ;; esac; '
+        'if [ "$BASHPID" != "$$" ]; then exec roscore "$@"; fi; command roscore "$@"; }' % port)
     env.pop('BASH_ENV', None)
     with tempfile.NamedTemporaryFile('w', suffix='.sh') as file, tempfile.TemporaryFile() as out:
         file.write(script)

@@ -92,11 +92,11 @@ tests_of() {
     alignment) t='test_alignment test_pipeline' ;;
     calibration/running) t='test_calibration_mutation_kills test_calibration_running' ;;
     calibration/fit) t='test_calibration_mutation_kills test_calibration_continuous_motion
-                         test_calibration_batch' ;;
+                         test_calibration_batch test_calibration_cli' ;;
     calibration/noise) t='test_calibration_mutation_kills test_calibration_continuous_motion
-                           test_odometry_noise' ;;
+                           test_odometry_noise test_calibration_cli' ;;
     calibration/holdout) t='test_calibration_mutation_kills test_calibration_continuous_motion
-                             test_calibration_holdout' ;;
+                             test_calibration_holdout test_calibration_cli' ;;
     calibration/*) t="test_calibration_mutation_kills test_calibration_${1#calibration/}" ;;
     *) t="test_$1" ;;
   esac
@@ -153,6 +153,7 @@ copy_of() {  # the module's file in a copy, relative to the copy's top
 # Score and surviving mutants of a finished module, from mutmut's cache in the cwd.
 report() {
   "$venv/bin/python" - "$1" "$2" "$3" << 'EOF'
+import difflib
 import sys
 from mutmut import (BAD_SURVIVED, BAD_TIMEOUT, OK_KILLED, OK_SUSPICIOUS, SKIPPED, UNTESTED,
                     Context, mutate)
@@ -181,11 +182,13 @@ def main():
         mutated, _ = mutate(Context(source=source, filename=filename,
                                     mutation_id=mutation_id, dict_synonyms=['']))
         old, new = source.split('\n'), mutated.split('\n')
-        for number, (a, b) in enumerate(zip(old, new), 1):
-            if a != b:
-                print('%s %s:%d (mutant %d)\n    - %s\n    + %s' % (
+        for tag, a0, a1, b0, b1 in difflib.SequenceMatcher(None, old, new).get_opcodes():
+            if tag != 'equal':
+                print('%s %s:%d (mutant %d)' % (
                     'SURVIVED' if mutant.status == BAD_SURVIVED else 'TIMEOUT', source_name,
-                    number, mutant.id, a.strip(), b.strip()))
+                    a0 + 1, mutant.id))
+                print('\n'.join(['    - ' + line.strip() for line in old[a0:a1]]
+                                + ['    + ' + line.strip() for line in new[b0:b1]]))
 
 main()
 EOF

@@ -29,8 +29,7 @@ ROS_PACKAGES = frozenset((
     'std_msgs', 'std_srvs', 'sensor_msgs', 'geometry_msgs', 'nav_msgs', 'tf2_msgs',
     'diagnostic_msgs', 'rclpy', 'rosidl_runtime_py'))
 ROS_BOUND_MODULES = ('project1.ros1', 'project1.ros2', 'project1_calibration.ros1',
-                     'project1.msg', 'project1.srv', 'project1.cfg',
-                     'project1.tools.demo_report')
+                     'project1.msg', 'project1.srv', 'project1.cfg')
 
 
 def _importable(name):

@@ -1,6 +1,8 @@
 """demo_report (what `make demo` prints): counts in and out, and a recording that lost
 ground truth says so instead of giving other figures without a word."""
 
+import math
+
 import pytest
 
 from project1.bags import access, ros1_bag
@@ -50,3 +52,21 @@ def test_ground_truth_the_recorder_dropped_is_said(bags, capsys, tmp_path):
     assert ("note: the recording has %d of the bag's %d /robot/pose messages (rosbag record "
             "dropped 30): the errors below are over those it kept"
             % (len(poses) - 30, len(poses))) in lines
+
+
+def test_the_final_pose_is_the_last_odom_of_the_recording(bags, capsys):
+    """The pose printed is the last /odom's, as genpy reads it (an independent reader)."""
+    odometry = pytest.importorskip('nav_msgs.msg', reason='genpy reads the /odom here')
+    played, recorded = bags
+    with access.open_raw_bag(recorded) as bag:
+        last = [m for m in bag.messages(['/odom'])][-1]
+    odom = odometry.Odometry()
+    odom.deserialize(bytes(last.data))
+    pose = odom.pose.pose
+    q = pose.orientation
+    theta = math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
+    assert abs(pose.position.x) + abs(pose.position.y) > 0.1  # the robot moved
+    line = next(line for line in report(capsys, played, recorded)
+                if line.startswith('final pose (odom): '))
+    assert line == 'final pose (odom): x %.4f m, y %.4f m, theta %.4f rad' % (
+        pose.position.x, pose.position.y, theta)

@@ -34,8 +34,8 @@ ROS_MODULES = ('rospy', 'genpy', 'rosbag', 'roslib', 'rosgraph', 'rospkg', 'catk
 ROS_FREE_LAYERS = ('project1.core', 'project1.bags', 'project1.evaluation', 'project1.sim',
                    'project1.offline', 'project1.tools', 'project1_calibration',
                    'project1_calibration.tools')
-# what those packages hold that needs ROS: left out of the imports here
-ROS_BOUND = ('project1.tools.demo_report',)
+# what those packages hold that needs ROS: left out of the imports here (nothing now)
+ROS_BOUND = ()
 # the subpackages that are not in the plain package (pyproject.toml)
 ROS_PACKAGES = ('project1.ros1', 'project1.ros2', 'project1_calibration.ros1')
 
@@ -125,7 +125,8 @@ def test_the_layers_import_and_make_a_bag_round_trip_without_ros(tmp_path):
                    'project1.evaluation.bag_evaluation', 'project1.evaluation.plotting',
                    'project1.sim.simulator', 'project1.offline.bag_odometry',
                    'project1.tools.evaluate', 'project1.tools.odometry_from_bag',
-                   'project1.tools.simulate_bag', 'project1_calibration.fit',
+                   'project1.tools.simulate_bag', 'project1.tools.demo_report',
+                   'project1_calibration.fit',
                    'project1_calibration.tools.calibrate'):
         assert module in report['imported']
     assert not [m for m in report['imported'] if m in ROS_BOUND or m.startswith(ROS_PACKAGES)]

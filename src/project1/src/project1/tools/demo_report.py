@@ -11,9 +11,8 @@ the recorded /odom against the recorded ground truth, by the same evaluation as 
 import argparse
 import os
 
-from nav_msgs.msg import Odometry
-
 from project1.bags.access import open_raw_bag
+from project1.bags.wire import OdometryReader
 from project1.core.frames import GroundTruthExtrinsics, yaw_from_quaternion
 from project1.core.interface import (
     CMD_VEL_TOPIC,
@@ -30,7 +29,8 @@ OUTPUT_TOPICS = (ODOM_TOPIC, CMD_VEL_TOPIC, WHEELS_RPM_TOPIC, TF_TOPIC)
 
 
 def message_counts(path):
-    """Messages per topic, and the last /odom message (None without one)."""
+    """Messages per topic, and the pose of the last /odom message as (x, y, theta); None
+    without one."""
     counts = {}
     last_odom = None
     with open_raw_bag(path) as bag:
@@ -38,12 +38,11 @@ def message_counts(path):
             topic = message.connection.topic
             counts[topic] = counts.get(topic, 0) + 1
             if topic == ODOM_TOPIC:
-                last_odom = message
-    if last_odom is not None:
-        odom = Odometry()
-        odom.deserialize(bytes(last_odom.data))
-        last_odom = odom
-    return counts, last_odom
+                last_odom = message.data
+    if last_odom is None:
+        return counts, None
+    x, y, _, qx, qy, qz, qw = OdometryReader().read(bytes(last_odom))[3:]
+    return counts, (x, y, yaw_from_quaternion(qx, qy, qz, qw))
 
 
 def _parser():
@@ -101,10 +100,7 @@ def main(argv=None):
         print('note: the recording has %d of the bag\'s %d %s messages (rosbag record '
               'dropped %d): the errors below are over those it kept'
               % (kept, played, POSE_TOPIC, played - kept))
-    pose = last_odom.pose.pose
-    q = pose.orientation
-    print('final pose (odom): x %.4f m, y %.4f m, theta %.4f rad'
-          % (pose.position.x, pose.position.y, yaw_from_quaternion(q.x, q.y, q.z, q.w)))
+    print('final pose (odom): x %.4f m, y %.4f m, theta %.4f rad' % last_odom)
     print('\n'.join(report_lines(result)))
     for path in written:
         print('plot: %s' % path)

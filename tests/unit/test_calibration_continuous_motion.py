@@ -12,7 +12,6 @@ from test_calibration_batch import TRUE_EXTRINSICS, TRUE_GEOMETRY
 
 from project1.bags.course import read_course_bag, write_course_bag
 from project1.core.params_file import load_params_file
-from project1.sim import simulator
 from project1.sim.simulator import REST_AT_ENDS, SimulationConfig, simulate
 from project1_calibration.fit import calibrate, course_piece, prepare_course
 from project1_calibration.holdout import CutError, course_parts, recording_spread, rest_cuts
@@ -48,11 +47,10 @@ class ContinuousMotion:
 
 
 def continuous_recording(seed, duration, start):
-    with pytest.MonkeyPatch.context() as patch:
-        patch.setattr(simulator, '_profile',
-                      lambda config, rng: ContinuousMotion(rng, config.duration, start))
-        return simulate(SimulationConfig(geometry=TRUE_GEOMETRY, extrinsics=TRUE_EXTRINSICS,
-                                         trajectory='freestyle', seed=seed, duration=duration))
+    motion = ContinuousMotion(np.random.default_rng(seed), duration, start)
+    return simulate(SimulationConfig(geometry=TRUE_GEOMETRY, extrinsics=TRUE_EXTRINSICS,
+                                     trajectory='freestyle', seed=seed, duration=duration),
+                    profile=motion)
 
 
 @pytest.fixture(scope='module')

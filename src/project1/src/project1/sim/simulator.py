@@ -315,8 +315,12 @@ def _quaternions(roll, pitch, yaw):
                      cr * cp * sy - sr * sp * cy, cr * cp * cy + sr * sp * sy], axis=1)
 
 
-def simulate(config=SimulationConfig()):
-    """The Recording of one simulated run; the same config (and seed) gives the same data."""
+def simulate(config=SimulationConfig(), profile=None):
+    """The Recording of one simulated run; the same config (and seed) gives the same data.
+
+    ``profile``: the true motion, any object whose ``twist(t)`` gives base_link's twist
+    (vx, vy in m/s, omega in rad/s) as a (3, n) array at the n times ``t`` (s from the
+    start); by default the profile of ``config.trajectory``."""
     # Independent streams per part, so that e.g. the wheel timing is not a shifted copy
     # of the ground truth's random numbers. Seeded by entropy words, not SeedSequence.spawn,
     # whose children differ between numpy releases (1.17, ROS Noetic's, and later ones):
@@ -326,7 +330,9 @@ def simulate(config=SimulationConfig()):
         np.random.default_rng(np.random.SeedSequence([config.seed, trajectory, part]))
         for part in range(3))
     slip_rng = np.random.default_rng(np.random.SeedSequence([config.seed, trajectory, 3]))
-    motion = _TrueMotion(config, _profile(config, profile_rng), slip_rng)
+    if profile is None:
+        profile = _profile(config, profile_rng)
+    motion = _TrueMotion(config, profile, slip_rng)
     kinematics = motion.kinematics
 
     times = _wheel_times(config, wheel_rng)

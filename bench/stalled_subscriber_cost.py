@@ -46,6 +46,16 @@ def socket_writer_versions(baseline):
             ('working tree', load(new, 'socket_writer'))]
 
 
+def blocking(sockets):
+    """The sockets in blocking mode without a timeout, as rospy's TCPROS connections are once
+    their header is written; a socket made after rospy set its default timeout (when the
+    latency benchmark ran in this process) would otherwise wait in send() despite
+    MSG_DONTWAIT."""
+    for sock in sockets:
+        sock.setblocking(True)
+    return sockets
+
+
 class CountingSocket:
     def __init__(self, sock):
         self.sock = sock
@@ -78,7 +88,7 @@ class Node:
 
     def __init__(self, module, stalled, size):
         self.writer = module.SocketWriter('bench writer')
-        pairs = [socket.socketpair() for _ in range(TOPICS)]
+        pairs = [blocking(socket.socketpair()) for _ in range(TOPICS)]
         self.live_socks = [near for near, _ in pairs]
         self.reader = multiprocessing.get_context('fork').Process(
             target=drain, args=([far for _, far in pairs],), daemon=True)
@@ -89,7 +99,7 @@ class Node:
                        for near in self.live_socks]
         self.stalled = None
         if stalled:
-            near, self._stalled_far = socket.socketpair()
+            near, self._stalled_far = blocking(socket.socketpair())
             self._stalled_far.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)
             self.stalled = CountingSocket(near)
             channel = self.writer.channel(lambda: self.stalled, QUEUE_SIZE)

@@ -47,10 +47,9 @@ class ContinuousMotion:
 
 
 def continuous_recording(seed, duration, start):
-    motion = ContinuousMotion(np.random.default_rng(seed), duration, start)
     return simulate(SimulationConfig(geometry=TRUE_GEOMETRY, extrinsics=TRUE_EXTRINSICS,
                                      trajectory='freestyle', seed=seed, duration=duration),
-                    profile=motion)
+                    profile=lambda config, rng: ContinuousMotion(rng, config.duration, start))
 
 
 @pytest.fixture(scope='module')

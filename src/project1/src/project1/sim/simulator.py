@@ -318,9 +318,10 @@ def _quaternions(roll, pitch, yaw):
 def simulate(config=SimulationConfig(), profile=None):
     """The Recording of one simulated run; the same config (and seed) gives the same data.
 
-    ``profile``: the true motion, any object whose ``twist(t)`` gives base_link's twist
-    (vx, vy in m/s, omega in rad/s) as a (3, n) array at the n times ``t`` (s from the
-    start); by default the profile of ``config.trajectory``."""
+    ``profile(config, rng)`` makes the true motion (by default, that of ``config.trajectory``):
+    an object whose ``twist(t)`` gives base_link's twist (vx, vy in m/s, omega in rad/s) as a
+    (3, n) array at the n times ``t`` (s from the start); ``rng`` is the simulator's random
+    stream for the motion, so that the seed decides it too."""
     # Independent streams per part, so that e.g. the wheel timing is not a shifted copy
     # of the ground truth's random numbers. Seeded by entropy words, not SeedSequence.spawn,
     # whose children differ between numpy releases (1.17, ROS Noetic's, and later ones):
@@ -330,9 +331,7 @@ def simulate(config=SimulationConfig(), profile=None):
         np.random.default_rng(np.random.SeedSequence([config.seed, trajectory, part]))
         for part in range(3))
     slip_rng = np.random.default_rng(np.random.SeedSequence([config.seed, trajectory, 3]))
-    if profile is None:
-        profile = _profile(config, profile_rng)
-    motion = _TrueMotion(config, profile, slip_rng)
+    motion = _TrueMotion(config, (profile or _profile)(config, profile_rng), slip_rng)
     kinematics = motion.kinematics
 
     times = _wheel_times(config, wheel_rng)

@@ -2,6 +2,7 @@
 every parameter read through its definition (project1.core.parameters), checked, and refused
 in one form naming it."""
 
+import dataclasses
 import math
 
 import pytest
@@ -190,3 +191,14 @@ def test_the_reader_reads_through_the_given_lookup():
     limits = [p for p in CALIBRATION_NODE_PARAMETERS if p.name in ('~min_rpm', '~min_speed')]
     assert read_parameters(limits, get_param) == {'~min_speed': 0.03, '~min_rpm': 50.0}
     assert asked == ['~min_speed', '~min_rpm']
+
+
+def test_a_config_is_not_changed_in_place():
+    """The node's threads share one config; a change (dynamic reconfigure, ROS 2's parameter
+    set) makes a new one, so a reader never sees half of it changed."""
+    config = OdometryNodeConfig()
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        config.method = IntegrationMethod.RK
+    changed = dataclasses.replace(config, method=IntegrationMethod.RK)
+    assert changed.method == IntegrationMethod.RK and config.method == IntegrationMethod.EULER
+

@@ -94,5 +94,4 @@ class OdometryNodeConfig:
                  if '~' + field.name in values}
         return cls(geometry=geometry, extrinsics=extrinsics, initial_pose=Pose2D(*initial),
                    method=values['~odometry_integration_type'],
-                   noise=None if terms[OdometryNoise.keys()[0]] is None
-                   else OdometryNoise(**terms), **plain)
+                   noise=None if None in terms.values() else OdometryNoise(**terms), **plain)

@@ -4,6 +4,7 @@ declarations and the docs' tables come from them, and the launch files' args and
 dynamic_reconfigure cfg agree with them."""
 
 import ast
+import dataclasses
 import glob
 import importlib.util
 import inspect
@@ -22,18 +23,23 @@ from project1.core.integration import IntegrationMethod
 from project1.core.interface import NODE_NAME
 from project1.core.odometry_noise import OdometryNoise
 from project1.core.parameters import (
-    INT64_MAX,
     ODOMETRY_NODE_PARAMETERS,
     TYPES,
     ConfigError,
+    Parameter,
+    Ros2Declaration,
+    Section,
     defaults,
     find,
     get_param_from,
+    markdown_table,
     members,
+    number_words,
     read_parameters,
     requirement,
     ros2_declarations,
     sections,
+    validate,
 )
 from project1_calibration.parameters import (
     CALIBRATION_NODE_PARAMETERS,
@@ -42,6 +48,8 @@ from project1_calibration.parameters import (
 )
 from project1_calibration.running import RunningCalibration
 
+INT64_MAX = 9223372036854775807          # ROS 2's integer parameters are int64
+SMALLEST_POSITIVE = math.ldexp(1.0, -1074)  # the smallest positive (subnormal) double
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 TABLES = {'odometry': ODOMETRY_NODE_PARAMETERS, 'calibration': CALIBRATION_NODE_PARAMETERS}
 CONFIGS = {'odometry': OdometryNodeConfig, 'calibration': CalibrationNodeConfig}
@@ -199,6 +207,135 @@ def test_a_section_is_all_or_nothing_when_complete():
     assert configured('odometry', {}).noise is None
 
 
+# --- the definitions' own rules, on definitions made here -------------------------------
+
+def double(name, default=1.0, **options):
+    return Parameter(name, 'double', default, 'a number', **options)
+
+
+@pytest.mark.parametrize('make, message', [
+    (lambda: Parameter('~x', 'float', 1.0, 'd'),
+     "~x: type 'float' is not one of ('bool', 'integer', 'double', 'string', 'double_array', "
+     "'string_array')"),
+    (lambda: double('~a/b', section=Section('~s', 'd')), '~a/b is not named in its section ~s'),
+    (lambda: double('~c', check=lambda name, value: value),
+     '~c: a check of its own needs its words (must_be)'),
+])
+def test_a_malformed_definition_is_refused_naming_it(make, message):
+    with pytest.raises(ValueError) as error:
+        make()
+    assert str(error.value) == message
+
+
+INCOMPLETE = Section('~s', 'd')
+
+
+@pytest.mark.parametrize('parameters, message', [
+    ((double('~x'), double('~x')), '~x is defined twice'),
+    ((double('~b', exceeds='~a'), double('~a')), '~b exceeds ~a, which is not defined before it'),
+    ((double('~x', None),), '~x has no default'),
+    ((double('~s/x', None, section=INCOMPLETE),), '~s/x has no default'),  # not all-or-nothing
+    ((double('~x', -1.0, positive=True),), '~x must be a finite positive number, got -1.0'),
+])
+def test_definitions_that_do_not_hang_together_are_refused(parameters, message):
+    with pytest.raises(ValueError) as error:
+        validate(parameters)
+    assert str(error.value) == message
+
+
+def test_a_default_with_a_check_of_its_own_is_not_checked_in_advance():
+    calls = []
+    p = double('~out', 'here', check=lambda name, value: calls.append(value) or value,
+               must_be='somewhere writable')
+    assert validate((p,)) == (p,) and calls == []
+
+
+def test_definitions_are_not_changed_in_place():
+    """Sections are compared and looked up as values (sections(), members()); a change would
+    go unseen where a copy was taken."""
+    declaration = ros2_declarations((double('~x'),))[0]
+    for value, field in ((Section('~s', 'd'), 'complete'), (double('~x'), 'default'),
+                         (declaration, 'default')):
+        with pytest.raises(dataclasses.FrozenInstanceError):
+            setattr(value, field, None)
+    assert isinstance(declaration, Ros2Declaration)
+
+
+def test_number_words_without_options():
+    assert number_words() == 'a finite number'
+
+
+def test_an_exceeding_parameter_must_be_strictly_more():
+    parameters = (double('~a'), double('~b', 2.0, exceeds='~a'))
+    assert read_parameters(parameters, server({'~b': 1.5}))['~b'] == 1.5
+    with pytest.raises(ConfigError) as error:
+        read_parameters(parameters, server({'~b': 1.0}))
+    assert str(error.value) == '~b must be more than ~a (1), got 1.0'
+    seconds = (double('~a', unit='s'), double('~b', 2.0, unit='s', exceeds='~a'))
+    with pytest.raises(ConfigError, match=r'^~b must be longer than ~a \(1\), got 0.5$'):
+        read_parameters(seconds, server({'~b': 0.5}))
+
+
+def test_a_string_list_holds_non_empty_strings_and_repeats_only_if_allowed():
+    names = Parameter('~names', 'string_array', ('a', 'b'), 'names', length=2, item='name')
+    assert names.checked(['a', 'a']) == ('a', 'a')
+    for value in (['a', 5], ['a', ''], ['a']):
+        with pytest.raises(ConfigError, match=r'^~names must be 2 names, got '):
+            names.checked(value)
+    distinct = dataclasses.replace(names, distinct=True)
+    with pytest.raises(ConfigError, match=r'^~names must be 2 distinct names, got '):
+        distinct.checked(['a', 'a'])
+
+
+def test_refusals_of_a_complete_sections_keys_list_them():
+    keys = ', '.join(OdometryNoise.keys())
+    terms = {key: 1e-4 for key in OdometryNoise.keys()}
+    del terms['along_variance_per_metre']
+    with pytest.raises(ConfigError) as error:
+        OdometryNodeConfig.from_params(server({'~odometry_noise': terms}))
+    assert str(error.value) == ('~odometry_noise/along_variance_per_metre is missing (a noise '
+                                'model needs all of %s)' % keys)
+    terms.update(along_variance_per_metre=1e-4, sideways=1e-4)
+    with pytest.raises(ConfigError) as error:
+        OdometryNodeConfig.from_params(server({'~odometry_noise': terms}))
+    assert str(error.value) == ('~odometry_noise/sideways is not a noise model term (the '
+                                'terms: %s)' % keys)
+
+
+def test_ros2_ranges_and_words_of_definitions_made_here():
+    section = Section('~s', 'd')
+    declared = {d.name: d for d in ros2_declarations((
+        Parameter('~count', 'integer', 3, 'a count', positive=True),
+        Parameter('~at_least', 'integer', 3, 'a count', minimum=2.5),
+        double('~rate', unit='Hz', positive=True),
+        double('~s/low', 1.0, section=section),
+        double('~high', 2.0, exceeds='~s/low'),
+        double('~free'),
+    ))}
+    assert declared['count'].integer_range == (1, INT64_MAX, 1)
+    assert declared['at_least'].integer_range == (3, INT64_MAX, 1)
+    assert declared['rate'].floating_point_range == (SMALLEST_POSITIVE, sys.float_info.max, 0.0)
+    assert declared['rate'].description == 'a number [Hz]'
+    assert declared['free'].description == 'a number'
+    assert declared['free'].floating_point_range is None
+    assert declared['high'].additional_constraints == 'a finite number, more than s.low'
+
+
+def test_the_docs_table_writes_numbers_and_cells_as_read():
+    table = markdown_table((
+        double('~tiny', 1e-05), double('~seven', 1.234567), double('~long', 12345.6789),
+        double('~big', 12345678.0), double('~plain', 0.5),
+        Parameter('~odd', 'string', 'x', 'one | two\nthree'),
+    )).splitlines()
+    rows = {row.split(' | ')[0][3:-1]: row for row in table[2:]}
+    assert '| `1e-5` |' in rows['~tiny']
+    assert '| `1.234567` |' in rows['~seven']
+    assert '| `12345.7` |' in rows['~long']
+    assert '| `1.23457e7` |' in rows['~big']
+    assert '| `0.5` |' in rows['~plain']
+    assert rows['~odd'].endswith('| one \\| two three |')
+
+
 # --- ROS 2 -------------------------------------------------------------------------------
 
 @pytest.mark.parametrize('table', TABLES)
@@ -213,7 +350,7 @@ def test_ros2_declarations(table):
         assert d.additional_constraints.startswith(requirement(p))
         assert d.default == (list(p.default) if isinstance(p.default, tuple) else p.default)
         if p.type == 'double' and p.positive:
-            assert 0.0 < d.floating_point_range[0] < 1e-300
+            assert d.floating_point_range[0] == SMALLEST_POSITIVE
         if p.type == 'double' and p.minimum is not None:
             assert d.floating_point_range[0] == p.minimum
         if p.type == 'double' and not (p.positive or p.minimum is not None):

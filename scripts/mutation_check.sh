@@ -6,7 +6,8 @@
 #
 # MODULE is a module of project1.core (kinematics, odometry, ...), calibration/NAME for one
 # of project1_calibration (fit, noise, holdout, running), or `calibration` for those four.
-# Default: kinematics integration odometry pipeline odometry_noise backlog alignment.
+# Default: kinematics integration odometry pipeline odometry_noise backlog alignment config
+# parameters.
 # --jobs N mutates N modules at once (default 1; each uses one CPU). --sample F tests only
 # the fraction F of each module's mutants (the same ones every run), the rest skipped: for
 # modules whose tests take minutes.
@@ -50,7 +51,8 @@ work="$top/build/mutation"
 mutmut_requirement='mutmut>=2.5,<3'
 core_dir=src/project1/src/project1/core
 calibration_dir=src/project1_calibration/src/project1_calibration
-default_modules=(kinematics integration odometry pipeline odometry_noise backlog alignment)
+default_modules=(kinematics integration odometry pipeline odometry_noise backlog alignment config
+                 parameters)
 calibration_modules=(calibration/fit calibration/noise calibration/holdout calibration/running)
 
 jobs=1
@@ -90,6 +92,8 @@ tests_of() {
     odometry_noise) t='test_covariance_propagation test_odometry_noise' ;;
     backlog) t='test_backlog' ;;
     alignment) t='test_alignment test_pipeline' ;;
+    config) t='test_config test_parameters test_ros_params' ;;
+    parameters) t='test_parameters test_config test_ros_params' ;;
     calibration/running) t='test_calibration_mutation_kills test_calibration_running' ;;
     calibration/fit) t='test_calibration_mutation_kills test_calibration_continuous_motion
                          test_calibration_batch test_calibration_cli' ;;

@@ -27,7 +27,6 @@ from project1.core.parameters import (
     TYPES,
     ConfigError,
     Parameter,
-    Ros2Declaration,
     Section,
     defaults,
     find,
@@ -258,7 +257,6 @@ def test_definitions_are_not_changed_in_place():
                          (declaration, 'default')):
         with pytest.raises(dataclasses.FrozenInstanceError):
             setattr(value, field, None)
-    assert isinstance(declaration, Ros2Declaration)
 
 
 def test_number_words_without_options():

@@ -8,6 +8,7 @@ import math
 import time
 
 import pytest
+import rclpy
 from geometry_msgs.msg import PoseStamped, TwistStamped
 from rcl_interfaces.msg import ParameterType
 from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
@@ -18,6 +19,7 @@ from project1.core.config import OdometryNodeConfig
 from project1.core.kinematics import MecanumKinematics, RobotGeometry
 from project1.core.parameters import ODOMETRY_NODE_PARAMETERS, ros2_declarations
 from project1.core.pipeline import OdometryPipeline
+from project1.ros2 import odometry_node
 from testsupport.ros2_harness import LATCHED, T0, WHEELS, NodeProcess, readings, wait_until
 
 
@@ -215,6 +217,34 @@ def test_diagnostics_count_as_the_pipeline_does(harness, start_node):
     for key in ('input rate (Hz)',):
         del values[key], expected[key]
     assert values == expected
+
+
+def test_shutdown_when_rclpys_ctrl_c_thread_got_there_first(monkeypatch):
+    """On SIGINT rclpy's own thread shuts the context down; when it does so between
+    try_shutdown's ok() check and its rcl_shutdown, rcl raises "already called": the node's
+    shutdown takes that as done. A failure that leaves the context running still shows."""
+    def racing(context=None):
+        context.shutdown()
+        raise RuntimeError('failed to shutdown: rcl_shutdown already called on the given'
+                           ' context')
+
+    def failing(context=None):
+        raise RuntimeError('failed to shutdown: something else')
+
+    for try_shutdown, raises in ((racing, False), (failing, True)):
+        context = rclpy.Context()
+        rclpy.init(context=context)
+        monkeypatch.setattr(rclpy, 'try_shutdown', try_shutdown)
+        if raises:
+            with pytest.raises(RuntimeError, match='something else'):
+                odometry_node._shutdown(context)
+            assert rclpy.ok(context=context)
+            monkeypatch.undo()
+            rclpy.try_shutdown(context=context)
+        else:
+            odometry_node._shutdown(context)
+            monkeypatch.undo()
+        assert not rclpy.ok(context=context)
 
 
 def test_ctrl_c_while_it_starts(harness, tmp_path):

@@ -417,6 +417,19 @@ class OdometryNode(Node):
         self._diagnostics_pub.publish(array)
 
 
+def _shutdown(context=None):
+    """rclpy.try_shutdown(context), safe against rclpy's own Ctrl-C handling: on SIGINT a thread
+    of rclpy's shuts the context down itself, and try_shutdown() checks ok() before its
+    own rcl_shutdown() without that thread's lock, so the two can meet and the second
+    raise "rcl_shutdown already called". A context that is no longer ok is what was
+    wanted; anything else is raised."""
+    try:
+        rclpy.try_shutdown(context=context)
+    except Exception:
+        if rclpy.ok(context=context):
+            raise
+
+
 def main(args=None):
     rclpy.init(args=args)
     node = None
@@ -428,7 +441,7 @@ def main(args=None):
         executor.spin()
     except ConfigError as error:
         rclpy.logging.get_logger(NODE_NAME).fatal(str(error))
-        rclpy.try_shutdown()
+        _shutdown()
         sys.exit(2)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
@@ -436,4 +449,4 @@ def main(args=None):
         if node is not None:
             node.stop()
             node.destroy_node()
-        rclpy.try_shutdown()
+        _shutdown()

@@ -4,6 +4,7 @@ time offset within 5 ms), and on input that leaves parameters unidentifiable."""
 
 import math
 import re
+import types
 from dataclasses import replace
 
 import numpy as np
@@ -13,6 +14,7 @@ from project1.bags.course import CourseData, PoseSeries, WheelSeries
 from project1.core.frames import GroundTruthExtrinsics
 from project1.core.kinematics import RobotGeometry
 from project1.sim.simulator import SimulationConfig, simulate
+from project1_calibration import fit as fit_module
 from project1_calibration.fit import (
     CALIBRATED,
     NOMINAL,
@@ -66,6 +68,7 @@ def assert_recovered(result, geometry=TRUE_GEOMETRY, extrinsics=TRUE_EXTRINSICS)
         share * got['half_size_sum'].value, rel=1e-12)
     for name, estimate in got.items():
         assert math.isfinite(estimate.sigma) and estimate.sigma >= 0.0, name
+    assert result.warnings == []
 
 
 @pytest.mark.parametrize('seed, noise', [(0, 1.0), (1, 2.0), (2, 1.0)])
@@ -115,8 +118,12 @@ def test_encoder_cpr_from_the_rpm_field_despite_its_lag():
 def test_line_motion_holds_what_needs_rotation():
     result = calibrate([simulated_course('line', 3)])
     got = result.estimates
-    for name in ('half_size_sum', 'marker_x', 'marker_y'):
-        assert got[name].held and 'too little rotation' in got[name].source
+    turns = 'held: too little rotation (%.2f rad turned, need 1 rad)' % result.rotation
+    assert result.rotation < 1.0
+    assert got['half_size_sum'].held and got['marker_x'].held and got['marker_y'].held
+    assert got['half_size_sum'].source == turns + ': l+w shows only in turns'
+    assert got['marker_x'].source == got['marker_y'].source == \
+        turns + ': the lever arm shows only in turns'
     assert result.geometry.half_size_sum == RobotGeometry().half_size_sum
     assert result.extrinsics.marker_x == 0.0
     # what translation determines is still estimated; the marker offset is not separable
@@ -207,3 +214,59 @@ def test_hold_keeps_a_parameter_and_rejects_unknown_names():
     assert result.estimates['time_offset'].held and result.extrinsics.time_offset == 0.0
     with pytest.raises(CalibrationError, match='cannot hold'):
         calibrate([simulated_course('rotate', 12)], hold=('wheel_base',))
+
+
+@pytest.mark.parametrize('yaw_offset, bound', [(0.7, 0.5), (-0.7, -0.5)])
+def test_an_estimate_that_ends_at_its_bound_is_warned_of_naming_the_bound(yaw_offset, bound):
+    """A marker frame turned 0.7 rad from the body, beyond the fit's +-0.5 rad: the estimate
+    stops at the bound it crossed, and the result says so."""
+    extrinsics = replace(TRUE_EXTRINSICS, yaw_offset=yaw_offset)
+    result = calibrate([simulated_course('rotate', 12, extrinsics=extrinsics, duration=30.0)])
+    assert result.extrinsics.yaw_offset == pytest.approx(bound, abs=1e-5)
+    assert result.warnings == ['yaw offset ended at its bound %g rad: the fit is not '
+                               'trustworthy' % bound]
+
+
+def test_each_fits_windows_are_counted_in_its_source():
+    """Windows start every step from 0.5 s after the first wheel message while their middle
+    is 0.5 s before the last: the extrinsics' of 2 s every 2 s, r's and l+w's of 16 s
+    every 2 s (on a course that moves throughout)."""
+    course = simulated_course('rotate', 12, duration=30.0)
+    span = course.stamps[-1] - course.stamps[0] - 1.0
+    local, scale = math.ceil((span - 1.0) / 2.0), math.ceil((span - 8.0) / 2.0)
+    assert (local, scale) == (14, 11)
+    got = calibrate([course]).estimates
+    for name in ('marker_x', 'marker_y', 'yaw_offset', 'time_offset'):
+        assert got[name].source == ('fit to the ground truth over %d windows of 2 s (no drift '
+                                    'to absorb)' % local)
+    for name in ('wheel_radius', 'half_size_sum'):
+        assert got[name].source == ('fit to the ground truth over %d windows of 16 s every 2 s'
+                                    ' (the yaw the wheels miss has no time to bend the path)'
+                                    % scale)
+
+
+def test_the_fit_time_iterations_and_evaluations_are_those_of_both_fits(monkeypatch):
+    """What calibrate's summary line reports: the two fits' (extrinsics, then r and l+w)
+    least-squares time, iterations and residual evaluations, summed."""
+    ticks = iter(range(1000))
+    monkeypatch.setattr(fit_module, 'time',
+                        types.SimpleNamespace(monotonic=lambda: float(next(ticks))))
+    iterations, evaluations = [], []
+    least_squares, residuals = fit_module.least_squares, fit_module._TrajectoryFit.residuals
+
+    def counted_least_squares(*args, **kwargs):
+        solution = least_squares(*args, **kwargs)
+        iterations.append(solution.nfev)
+        return solution
+
+    def counted_residuals(self, q):
+        evaluations.append(q)
+        return residuals(self, q)
+
+    monkeypatch.setattr(fit_module, 'least_squares', counted_least_squares)
+    monkeypatch.setattr(fit_module._TrajectoryFit, 'residuals', counted_residuals)
+    result = calibrate([simulated_course('rotate', 12, duration=30.0)])
+    assert len(iterations) == 2 and min(iterations) > 0
+    assert result.fit_seconds == 2.0  # each fit: one tick of the clock
+    assert result.fit_iterations == sum(iterations)
+    assert result.fit_evaluations == len(evaluations) > sum(iterations)

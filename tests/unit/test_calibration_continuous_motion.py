@@ -4,6 +4,7 @@ the estimates, skips the checks that cannot be made and says why, never a traceb
 
 import math
 import re
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -15,7 +16,12 @@ from project1.core.params_file import load_params_file
 from project1.sim.simulator import REST_AT_ENDS, SimulationConfig, simulate
 from project1_calibration.fit import calibrate, course_piece, prepare_course
 from project1_calibration.holdout import CutError, course_parts, recording_spread, rest_cuts
-from project1_calibration.noise import CheckError, ellipse_consistency, estimate_noise
+from project1_calibration.noise import (
+    DEFAULT_NOISE,
+    CheckError,
+    ellipse_consistency,
+    estimate_noise,
+)
 from project1_calibration.tools.calibrate import calibrate_main
 
 SEEDS = (1, 2, 3)
@@ -166,6 +172,10 @@ def test_an_ellipse_check_that_cannot_be_made_says_why(course):
     one = course_piece(course, course.stamps[5], course.stamps[5], name='one message')
     with pytest.raises(CheckError, match='one message: no ellipse check: 1 wheel message'):
         ellipse_consistency(one, result.geometry, result.extrinsics)
+    two = course_piece(course, course.stamps[5], course.stamps[6], name='two messages')
+    check = ellipse_consistency(two, result.geometry, replace(result.extrinsics, time_offset=0.0),
+                                noise=DEFAULT_NOISE)  # (on the wheel clock: truth in between)
+    assert check.samples == len(two.ground_truth.stamps) > 0
     late = course_piece(course, course.stamps[-1] + 0.1, course.stamps[-1] + 0.2,
                         margin=1.0, name='no truth')  # wheel messages, no truth between
     with pytest.raises(CheckError, match='no truth: no ellipse check: no ground-truth sample'):

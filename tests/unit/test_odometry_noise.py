@@ -4,7 +4,9 @@ a Monte Carlo of the same noise, the refusals of a bad model, and live == offlin
 
 import io
 import math
+import re
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -26,15 +28,19 @@ from project1.core.params_file import (
     load_params_file,
     write_params_file,
 )
+from project1.evaluation.metrics import GroundTruthSamples, odometry_trajectory
 from project1.sim.simulator import SimulationConfig, simulate
 from project1_calibration.fit import prepare_course
 from project1_calibration.holdout import jackknife_sigma
 from project1_calibration.noise import (
     DEFAULT_NOISE,
+    METHOD,
     AmclUpdates,
+    GroundTruthNoise,
     amcl_updates,
     endpoint_yaw_variance,
     fit_noise,
+    sample_noise,
 )
 
 SLIP = OdometryNoise(along_variance_per_metre=4e-4, across_variance_per_metre=2e-4,
@@ -254,3 +260,93 @@ def test_jackknife_of_a_mean_is_its_standard_error():
     leave_one_out = [(values.sum() - v) / (len(values) - 1) for v in values]
     assert jackknife_sigma(leave_one_out) == pytest.approx(
         np.std(values, ddof=1) / math.sqrt(len(values)), rel=1e-12)
+
+
+class Forward:
+    """A simulator profile: straight ahead at 0.5 m/s from the first instant."""
+
+    def __init__(self, config, rng):
+        pass
+
+    def twist(self, t):
+        return np.array([np.full(len(t), 0.5), np.zeros(len(t)), np.zeros(len(t))])
+
+
+def forward_course(truth_gap=None):
+    """A 20 s straight drive without noise or dropouts; ``truth_gap`` (begin, end) s: no
+    ground truth between."""
+    config = SimulationConfig(duration=20.0, seed=3, dropouts_per_minute=0.0,
+                              position_noise=0.0, yaw_noise=0.0, tilt_noise=0.0)
+    course = prepare_course(course_data(simulate(config, Forward), 'forward'))
+    if truth_gap is not None:
+        gt = course.ground_truth
+        keep = (gt.stamps < truth_gap[0]) | (gt.stamps > truth_gap[1])
+        course.ground_truth = replace(gt, stamps=gt.stamps[keep], x=gt.x[keep], y=gt.y[keep],
+                                      yaw=gt.yaw[keep])
+    return course
+
+
+def odometry_x(course, times):
+    return odometry_trajectory(course.stamps, course.ticks, RobotGeometry(), METHOD).at(
+        np.asarray(times))[0]
+
+
+def test_amcl_updates_tile_a_straight_drive_from_its_first_ground_truth_sample():
+    """Each update begins where the last ended, the first on the first ground-truth sample,
+    and ends on the first sample after the odometry has gone 0.2 m: their translations add
+    up to the odometry's path from that sample to the last update's end."""
+    course = forward_course()
+    updates = amcl_updates(course, RobotGeometry(), no_extrinsics())
+    assert len(updates) > 40
+    assert not updates.follows[0] and updates.follows[1:].all()
+    first = course.ground_truth.stamps[0]
+    assert first >= course.stamps[0]
+    path = odometry_x(course, [first, updates.stamps[-1], course.stamps[-1]])
+    assert updates.translation.sum() == pytest.approx(path[1] - path[0], abs=1e-6)
+    # 0.2 m, then up to a wheel period and a ground-truth period more at 0.5 m/s
+    longest = AMCL_UPDATE_MIN_D + 0.5 * (1.13 / 49 + 1.1 / 170)
+    assert np.all(updates.translation > AMCL_UPDATE_MIN_D)
+    assert np.all(updates.translation < longest)
+    assert path[2] - path[1] < longest  # what is left after the last is less than one
+
+
+def test_amcl_updates_start_again_after_a_gap_in_the_ground_truth():
+    """No truth for 1 s (more than an update may wait for its end sample): no update spans
+    the gap, and they start again on the first sample after it."""
+    course = forward_course(truth_gap=(8.0, 9.0))
+    updates = amcl_updates(course, RobotGeometry(), no_extrinsics())
+    restart = np.flatnonzero(~updates.follows)
+    assert restart.tolist() == [0, int(np.argmax(updates.stamps > 9.0))]
+    assert updates.stamps[restart[1] - 1] < 8.0
+    gt = course.ground_truth.stamps
+    after = gt[gt > 9.0][0]
+    path = odometry_x(course, [after, updates.stamps[-1]])
+    assert updates.translation[restart[1]:].sum() == pytest.approx(path[1] - path[0], abs=1e-6)
+
+
+def test_the_ground_truths_own_noise_needs_twenty_close_triples():
+    """Second differences of samples under 50 ms apart: a white noise's variance, from 20
+    consecutive triples on; fewer give zeros (nothing to tell)."""
+    rng = np.random.default_rng(5)
+    n = 20000
+    samples = GroundTruthSamples(stamps=np.arange(n) * 0.01, x=rng.normal(0.0, 1e-3, n),
+                                 y=rng.normal(0.0, 1e-3, n), yaw=rng.normal(0.0, 5e-3, n))
+    noise = sample_noise(samples)
+    assert noise.position_variance == pytest.approx(1e-6, rel=0.05)
+    assert noise.yaw_variance == pytest.approx(2.5e-5, rel=0.05)
+    for count, measured in ((22, True), (21, False)):  # count - 2 triples
+        few = GroundTruthSamples(*(values[:count] for values in (
+            samples.stamps, samples.x, samples.y, samples.yaw)))
+        noise = sample_noise(few)
+        assert (noise.position_variance > 0 and noise.yaw_variance > 0) == measured, count
+    spread = replace(samples, stamps=np.arange(n) * 0.06)  # no two samples close enough
+    assert sample_noise(spread) == GroundTruthNoise(0.0, 0.0)
+
+
+def test_the_default_model_is_the_one_the_docs_state():
+    text = (Path(__file__).parents[2] / 'docs' / 'calibration.md').read_text()
+    stated = re.search(r"DEFAULT_NOISE` \(bag1 \+ bag2's estimate,\s+rounded: ([^)]*)\)", text)
+    assert stated, 'docs/calibration.md no longer states the default noise model'
+    values = [float(v) for v in stated.group(1).split(',')]
+    assert values == list(DEFAULT_NOISE.as_dict().values())
+    assert tuple(DEFAULT_NOISE.as_dict()) == OdometryNoise.keys()

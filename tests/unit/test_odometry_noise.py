@@ -350,3 +350,25 @@ def test_the_default_model_is_the_one_the_docs_state():
     values = [float(v) for v in stated.group(1).split(',')]
     assert values == list(DEFAULT_NOISE.as_dict().values())
     assert tuple(DEFAULT_NOISE.as_dict()) == OdometryNoise.keys()
+
+
+def test_a_ground_truth_sample_at_the_last_wheel_message_can_end_an_update():
+    """The odometry's time span includes its last stamp: when the 0.2 m are reached on the
+    last wheel message, a sample stamped exactly then ends the update. The drive is cut at
+    each of 25 consecutive messages (more than an update's 0.2 m), with its truth up to the
+    cut and one sample on it."""
+    course = forward_course()
+    gt = course.ground_truth
+    ends = []
+    for last in range(len(course.stamps) - 26, len(course.stamps) - 1):
+        t = course.stamps[last]
+        before = gt.stamps < t
+        truth = replace(gt, **{name: np.append(getattr(gt, name)[before],
+                                               np.interp(t, gt.stamps, getattr(gt, name)))
+                               for name in ('x', 'y', 'yaw')},
+                        stamps=np.append(gt.stamps[before], t))
+        cut = replace(course, stamps=course.stamps[:last + 1], ticks=course.ticks[:last + 1],
+                      rpm=course.rpm[:last + 1], ground_truth=truth)
+        if amcl_updates(cut, RobotGeometry(), no_extrinsics()).stamps[-1] == t:
+            ends.append(last)
+    assert len(ends) in (1, 2), ends

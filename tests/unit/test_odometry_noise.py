@@ -38,6 +38,7 @@ from project1_calibration.noise import (
     AmclUpdates,
     GroundTruthNoise,
     amcl_updates,
+    ellipse_consistency,
     endpoint_yaw_variance,
     fit_noise,
     sample_noise,
@@ -352,23 +353,40 @@ def test_the_default_model_is_the_one_the_docs_state():
     assert tuple(DEFAULT_NOISE.as_dict()) == OdometryNoise.keys()
 
 
+def cut_at(course, last):
+    """The course up to its wheel message ``last``, with its truth before that message and
+    one sample stamped on it."""
+    gt, t = course.ground_truth, course.stamps[last]
+    before = gt.stamps < t
+    truth = replace(gt, **{name: np.append(getattr(gt, name)[before],
+                                           np.interp(t, gt.stamps, getattr(gt, name)))
+                           for name in ('x', 'y', 'yaw')},
+                    stamps=np.append(gt.stamps[before], t))
+    return replace(course, stamps=course.stamps[:last + 1], ticks=course.ticks[:last + 1],
+                   rpm=course.rpm[:last + 1], ground_truth=truth)
+
+
 def test_a_ground_truth_sample_at_the_last_wheel_message_can_end_an_update():
     """The odometry's time span includes its last stamp: when the 0.2 m are reached on the
     last wheel message, a sample stamped exactly then ends the update. The drive is cut at
-    each of 25 consecutive messages (more than an update's 0.2 m), with its truth up to the
-    cut and one sample on it."""
+    each of 25 consecutive messages (more than an update's 0.2 m)."""
     course = forward_course()
-    gt = course.ground_truth
     ends = []
     for last in range(len(course.stamps) - 26, len(course.stamps) - 1):
-        t = course.stamps[last]
-        before = gt.stamps < t
-        truth = replace(gt, **{name: np.append(getattr(gt, name)[before],
-                                               np.interp(t, gt.stamps, getattr(gt, name)))
-                               for name in ('x', 'y', 'yaw')},
-                        stamps=np.append(gt.stamps[before], t))
-        cut = replace(course, stamps=course.stamps[:last + 1], ticks=course.ticks[:last + 1],
-                      rpm=course.rpm[:last + 1], ground_truth=truth)
-        if amcl_updates(cut, RobotGeometry(), no_extrinsics()).stamps[-1] == t:
+        cut = cut_at(course, last)
+        if amcl_updates(cut, RobotGeometry(), no_extrinsics()).stamps[-1] == cut.stamps[-1]:
             ends.append(last)
     assert len(ends) in (1, 2), ends
+
+
+def test_each_ellipse_is_the_covariance_at_the_last_message_before_its_sample():
+    """Samples between two wheel messages share the first one's covariance; a sample
+    stamped on the last message gets that message's, which has grown."""
+    cut = cut_at(forward_course(), 500)
+    check = ellipse_consistency(cut, RobotGeometry(), no_extrinsics(), noise=SLIP)
+    assert check.times[-1] == cut.stamps[-1]
+    trace = check.covariances[:, 0] + check.covariances[:, 2]
+    between = (check.times >= cut.stamps[-2]) & (check.times < cut.stamps[-1])
+    assert np.count_nonzero(between) >= 2
+    assert np.ptp(trace[between]) == 0.0
+    assert trace[-1] > trace[between][0] > trace[check.times < cut.stamps[-2]][-1]

@@ -211,3 +211,15 @@ def test_prepared_wheel_steps_give_the_same_trajectory_for_another_radius_and_si
             np.testing.assert_array_equal(getattr(got, name), getattr(expected, name))
     with pytest.raises(ValueError, match='N, T'):
         steps.trajectory(replace(nominal, encoder_cpr=37.5))
+
+
+def test_samples_where_keeps_the_chosen_poses_whole_and_what_was_left_out():
+    samples = GroundTruthSamples(np.arange(5.0), np.arange(5.0) + 10, np.arange(5.0) + 20,
+                                 np.arange(5.0) + 30, 'world', {HELD_POSE: 2})
+    kept = samples.where(np.array([True, False, True, True, False]))
+    assert kept.stamps.tolist() == [0.0, 2.0, 3.0]
+    assert kept.x.tolist() == [10.0, 12.0, 13.0]
+    assert kept.y.tolist() == [20.0, 22.0, 23.0]
+    assert kept.yaw.tolist() == [30.0, 32.0, 33.0]
+    assert (kept.frame_id, kept.excluded) == ('world', {HELD_POSE: 2})
+    assert samples.stamps.tolist() == [0.0, 1.0, 2.0, 3.0, 4.0]  # a copy, not a view changed

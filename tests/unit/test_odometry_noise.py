@@ -282,8 +282,7 @@ def forward_course(truth_gap=None):
     if truth_gap is not None:
         gt = course.ground_truth
         keep = (gt.stamps < truth_gap[0]) | (gt.stamps > truth_gap[1])
-        course.ground_truth = replace(gt, stamps=gt.stamps[keep], x=gt.x[keep], y=gt.y[keep],
-                                      yaw=gt.yaw[keep])
+        course.ground_truth = gt.where(keep)
     return course
 
 
@@ -336,9 +335,7 @@ def test_the_ground_truths_own_noise_needs_twenty_close_triples():
     assert noise.position_variance == pytest.approx(1e-6, rel=0.05)
     assert noise.yaw_variance == pytest.approx(2.5e-5, rel=0.05)
     for count, measured in ((22, True), (21, False)):  # count - 2 triples
-        few = GroundTruthSamples(*(values[:count] for values in (
-            samples.stamps, samples.x, samples.y, samples.yaw)))
-        noise = sample_noise(few)
+        noise = sample_noise(samples.where(np.arange(n) < count))
         assert (noise.position_variance > 0 and noise.yaw_variance > 0) == measured, count
     spread = replace(samples, stamps=np.arange(n) * 0.06)  # no two samples close enough
     assert sample_noise(spread) == GroundTruthNoise(0.0, 0.0)
@@ -357,11 +354,11 @@ def cut_at(course, last):
     """The course up to its wheel message ``last``, with its truth before that message and
     one sample stamped on it."""
     gt, t = course.ground_truth, course.stamps[last]
-    before = gt.stamps < t
-    truth = replace(gt, **{name: np.append(getattr(gt, name)[before],
-                                           np.interp(t, gt.stamps, getattr(gt, name)))
-                           for name in ('x', 'y', 'yaw')},
-                    stamps=np.append(gt.stamps[before], t))
+    before = gt.where(gt.stamps < t)
+    truth = replace(before, **{name: np.append(getattr(before, name),
+                                               np.interp(t, gt.stamps, getattr(gt, name)))
+                               for name in ('x', 'y', 'yaw')},
+                    stamps=np.append(before.stamps, t))
     return replace(course, stamps=course.stamps[:last + 1], ticks=course.ticks[:last + 1],
                    rpm=course.rpm[:last + 1], ground_truth=truth)
 

@@ -393,8 +393,7 @@ def course_piece(course, begin, end, margin=0.0, name=None):
     wheel = (course.stamps >= begin - margin) & (course.stamps <= end + margin)
     gt = course.ground_truth
     truth = (gt.stamps >= begin) & (gt.stamps <= end)
-    samples = replace(gt, stamps=gt.stamps[truth], x=gt.x[truth], y=gt.y[truth],
-                      yaw=gt.yaw[truth], excluded={})
+    samples = replace(gt.where(truth), excluded={})
     return replace(course, name=name or course.name, stamps=course.stamps[wheel],
                    ticks=course.ticks[wheel], rpm=course.rpm[wheel], ground_truth=samples,
                    notes=[], source=course.whole)

@@ -19,7 +19,7 @@ error per metre travelled, and the per-sample series for plots. The calibration'
 (project1_calibration) uses ``GroundTruthMatch`` so that it minimises exactly these errors.
 """
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -121,6 +121,11 @@ class GroundTruthSamples:
     yaw: np.ndarray
     frame_id: str = ''
     excluded: dict = field(default_factory=dict)
+
+    def where(self, keep):
+        """These samples where the boolean array ``keep`` is true (``excluded`` as it was)."""
+        return replace(self, stamps=self.stamps[keep], x=self.x[keep], y=self.y[keep],
+                       yaw=self.yaw[keep])
 
 
 def ground_truth_samples(poses):
